@@ -1,0 +1,195 @@
+"""``hexsitl`` command line: run the vehicle, fly the demo, print parameters, benchmark.
+
+A bad argument or config stops start-up with one line naming the field (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from sim.geodesy import PX4_SITL_HOME, GeoOrigin
+
+
+class ConfigError(ValueError):
+    """A command-line or config problem; its message names the field."""
+
+
+def _parse_home(text: str) -> GeoOrigin:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise ConfigError(f"--home: expected LAT,LON,ALT_M, got {text!r}")
+    try:
+        lat, lon, alt = (float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(f"--home: {text!r} is not three numbers") from None
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and -500.0 <= alt <= 9000.0):
+        raise ConfigError(f"--home: {text!r} out of range (lat ±90, lon ±180, alt -500..9000 m)")
+    return GeoOrigin(lat, lon, alt)
+
+
+def _parse_speedup(text: str) -> float | None:
+    if text == "max":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise ConfigError(f"--speedup: {text!r} is neither a number nor 'max'") from None
+    if not 0.01 <= v <= 10000:
+        raise ConfigError(f"--speedup: {v:g} out of range 0.01..10000 (or 'max')")
+    return v
+
+
+def _add_run_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--home", default=None, help="LAT,LON,ALT_M (default PX4 SITL's Zurich home)")
+    p.add_argument("--speedup", default="1", help="1 (real time), N, or max (lockstep)")
+    p.add_argument("--instance", type=int, default=0, help="instance i: sysid 1+i, ports +i")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random process")
+    p.add_argument("--params", type=Path, default=None, help="parameter file (TOML or NAME VALUE)")
+    p.add_argument("--vehicle", type=Path, default=None, help="vehicle parameter TOML file")
+    p.add_argument("--mission", type=Path, default=None, help="QGC .plan to preload")
+    p.add_argument("--log-dir", type=Path, default=None, help="write flight.tlog and flight log")
+    p.add_argument("--exit-after", type=float, default=None, metavar="S", help="stop after S sim s")
+    p.add_argument("--exit-on-land", action="store_true", help="stop once landed and disarmed")
+    p.add_argument("--api-port", type=int, default=None, help="remote port of the API link")
+    p.add_argument("--api-local-port", type=int, default=None, help="local port (0 = any)")
+    p.add_argument("--gcs-port", type=int, default=None, help="remote port of the GCS link")
+    p.add_argument("--gcs-local-port", type=int, default=None, help="local port (0 = any)")
+    p.add_argument("--no-gcs-link", action="store_true", help="open only the API link")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hexsitl", description="MAVLink SITL hexacopter for fire-detection missions"
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="start the simulated vehicle")
+    _add_run_args(run)
+    demo = sub.add_parser("demo", help="fly a short survey mission with a MAVSDK script")
+    demo.add_argument("--speedup", default="10", help="vehicle speed-up for the demo")
+    demo.add_argument("--log-dir", type=Path, default=Path("hexsitl-demo"), help="log directory")
+    params = sub.add_parser("params", help="print the parameter reference (Markdown)")
+    params.add_argument("--write", type=Path, default=None, help="also write it to this file")
+    bench = sub.add_parser("bench", help="benchmarks")
+    bench_sub = bench.add_subparsers(dest="bench_command", required=True)
+    speed = bench_sub.add_parser("speed", help="real-time factor of a 5-minute mission")
+    speed.add_argument("--runs", type=int, default=3)
+    speed.add_argument("--json", action="store_true", help="print results as JSON")
+    speed.add_argument("--no-client", action="store_true", help="only the headless case")
+    return parser
+
+
+def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from autopilot.params import ParamError, default_store
+    from autopilot.vehicle import Vehicle, VehicleConfig
+    from sim.vehicle_params import DEFAULT_VEHICLE, load_vehicle_params
+
+    home = _parse_home(args.home) if args.home else PX4_SITL_HOME
+    if not 0 <= args.instance <= 200:
+        raise ConfigError(f"--instance: {args.instance} out of range 0..200")
+    store = default_store()
+    if args.params is not None:
+        if not args.params.is_file():
+            raise ConfigError(f"--params: no such file {args.params}")
+        try:
+            store.load_file(args.params)
+        except ParamError as exc:
+            raise ConfigError(f"--params: {exc}") from None
+    vp = DEFAULT_VEHICLE
+    if args.vehicle is not None:
+        if not args.vehicle.is_file():
+            raise ConfigError(f"--vehicle: no such file {args.vehicle}")
+        try:
+            vp = load_vehicle_params(args.vehicle)
+        except ValueError as exc:
+            raise ConfigError(f"--vehicle: {exc}") from None
+    cfg = VehicleConfig(instance=args.instance, home=home, vehicle=vp, seed=args.seed)
+    vehicle = Vehicle(cfg, store)
+    if args.mission is not None:
+        from autopilot.qgc_plan import PlanError
+
+        if not args.mission.is_file():
+            raise ConfigError(f"--mission: no such file {args.mission}")
+        try:
+            vehicle.preload_plan(args.mission)
+        except PlanError as exc:
+            raise ConfigError(f"--mission: {exc}") from None
+    return vehicle
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from autopilot.runner import RunOptions, run_blocking
+
+    speed = _parse_speedup(args.speedup)
+    for name in ("api_port", "api_local_port", "gcs_port", "gcs_local_port"):
+        val = getattr(args, name)
+        if val is not None and not 0 <= val <= 65535:
+            raise ConfigError(f"--{name.replace('_', '-')}: {val} is not a UDP port")
+    if args.exit_after is not None and args.exit_after <= 0:
+        raise ConfigError(f"--exit-after: {args.exit_after:g} must be > 0")
+    vehicle = _build_vehicle(args)
+    ports = RunOptions.ports_for_instance(args.instance)
+    overrides = {
+        "api_remote_port": args.api_port,
+        "api_local_port": args.api_local_port,
+        "gcs_remote_port": args.gcs_port,
+        "gcs_local_port": args.gcs_local_port,
+    }
+    ports.update({k: v for k, v in overrides.items() if v is not None})
+    opts = RunOptions(
+        speedup=speed,
+        exit_after_s=args.exit_after,
+        exit_on_land=args.exit_on_land,
+        log_dir=args.log_dir,
+        gcs_link=not args.no_gcs_link,
+        **ports,
+    )
+    run_blocking(vehicle, opts)
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    from autopilot.params import all_param_defs, markdown_reference
+
+    text = markdown_reference(all_param_defs())
+    sys.stdout.write(text)
+    if args.write is not None:
+        args.write.write_text(text)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from autopilot.demo import run_demo
+
+    return run_demo(_parse_speedup(args.speedup), args.log_dir)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from autopilot.bench import bench_speed
+
+    return bench_speed(runs=args.runs, as_json=args.json, with_client=not args.no_client)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            return cmd_run(args)
+        if args.command == "params":
+            return cmd_params(args)
+        if args.command == "demo":
+            return cmd_demo(args)
+        if args.command == "bench":
+            return cmd_bench(args)
+    except ConfigError as exc:
+        print(f"hexsitl: error: {exc}", file=sys.stderr)
+        return 2
+    parser.error(f"unknown command {args.command}")
+    return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

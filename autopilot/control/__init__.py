@@ -1,0 +1,1 @@
+"""The thesis's PID cascade: position -> velocity -> attitude -> body rate -> mixer."""

@@ -1,0 +1,357 @@
+"""The hexacopter mixer: (collective thrust, Mp, Mq, Mr) -> Ω_i² -> ESC duty, the inverse of
+eq. 2.36, with saturation priorities and motor-failure masks.
+
+Convention (THESIS_MODEL.md, body FRD, l = arm length): rotor i sits at (x_i, y_i)
+  1 (+l√3/2, +l/2) spin −1   2 (0, +l) +1   3 (−l√3/2, +l/2) −1
+  4 (−l√3/2, −l/2) +1        5 (0, −l) −1   6 (+l√3/2, −l/2) +1
+so rotor 2 is on the right (+y). Fw = kT ΣΩ², Mp = Σ −y_i kT Ω_i², Mq = Σ x_i kT Ω_i²,
+Mr = kQ Σ spin_i Ω_i². The geometry is the airframe the autopilot is *configured* with
+(like PX4's CA_ROTOR* params), built from a VehicleParams, not read from the plant.
+
+Allocation works in u_i = Ω_i² / Ω_avail², where Ω_avail is the fastest a rotor can turn at
+the measured battery voltage (full duty), so saturation is judged against what the motors
+can really do as the battery sags. Priorities when a demand is out of reach: yaw is reduced
+first, then the collective is shifted, and only then roll/pitch are scaled down. With motors
+failed the thrust/roll/pitch part is the minimum-norm solution over the remaining rotors and
+yaw gets whatever authority is left, so a five-rotor vehicle keeps its attitude and gives up
+heading hold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+Duties6 = tuple[float, float, float, float, float, float]
+_SQRT3_2 = math.sqrt(3.0) / 2.0
+N_ROTORS = 6
+ALL_MASKS = 1 << N_ROTORS
+
+
+class _VehicleLike(Protocol):
+    arm_length_m: float
+    kt_n_s2: float
+    kq_nm_s2: float
+    motor_resistance_ohm: float
+    motor_kv_v_s: float
+    motor_kt_nm_a: float
+    max_rotor_rad_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class MixerGeometry:
+    """Rotor layout and propulsion constants of the configured airframe (SI units)."""
+
+    rotor_x_m: tuple[float, ...]
+    rotor_y_m: tuple[float, ...]
+    spin: tuple[float, ...]
+    kt_n_s2: float
+    kq_nm_s2: float
+    max_rotor_rad_s: float
+    motor_resistance_ohm: float
+    motor_kv_v_s: float
+    motor_kt_nm_a: float
+    nominal_voltage_v: float = 16.8
+
+    @classmethod
+    def hexacopter(
+        cls,
+        arm_length_m: float,
+        kt_n_s2: float,
+        kq_nm_s2: float,
+        max_rotor_rad_s: float,
+        motor_resistance_ohm: float,
+        motor_kv_v_s: float,
+        motor_kt_nm_a: float,
+        nominal_voltage_v: float = 16.8,
+    ) -> MixerGeometry:
+        """The thesis's hexacopter layout (table above) for an arm length ``l``."""
+        a = arm_length_m
+        s = a * _SQRT3_2
+        return cls(
+            rotor_x_m=(s, 0.0, -s, -s, 0.0, s),
+            rotor_y_m=(a / 2.0, a, a / 2.0, -a / 2.0, -a, -a / 2.0),
+            spin=(-1.0, 1.0, -1.0, 1.0, -1.0, 1.0),
+            kt_n_s2=kt_n_s2,
+            kq_nm_s2=kq_nm_s2,
+            max_rotor_rad_s=max_rotor_rad_s,
+            motor_resistance_ohm=motor_resistance_ohm,
+            motor_kv_v_s=motor_kv_v_s,
+            motor_kt_nm_a=motor_kt_nm_a,
+            nominal_voltage_v=nominal_voltage_v,
+        )
+
+    @classmethod
+    def from_vehicle(cls, p: _VehicleLike) -> MixerGeometry:
+        battery = getattr(p, "battery", None)
+        v_nom = _nominal_voltage(battery)
+        return cls.hexacopter(
+            arm_length_m=p.arm_length_m,
+            kt_n_s2=p.kt_n_s2,
+            kq_nm_s2=p.kq_nm_s2,
+            max_rotor_rad_s=p.max_rotor_rad_s,
+            motor_resistance_ohm=p.motor_resistance_ohm,
+            motor_kv_v_s=p.motor_kv_v_s,
+            motor_kt_nm_a=p.motor_kt_nm_a,
+            nominal_voltage_v=v_nom,
+        )
+
+    # --- derived quantities -------------------------------------------------------------
+    @property
+    def rotor_thrust_max_n(self) -> float:
+        return self.kt_n_s2 * self.max_rotor_rad_s**2
+
+    @property
+    def thrust_max_n(self) -> float:
+        """Collective thrust with every rotor at max speed: normalised thrust 1."""
+        return N_ROTORS * self.rotor_thrust_max_n
+
+    @property
+    def torque_ref_nm(self) -> tuple[float, float, float]:
+        """Moments that normalised torque 1 stands for: one half of the rotors (by the sign
+        of their lever arm) at full thrust, the other half stopped."""
+        tmax = self.rotor_thrust_max_n
+        qmax = self.kq_nm_s2 * self.max_rotor_rad_s**2
+        roll = tmax * sum(abs(y) for y in self.rotor_y_m) / 2.0
+        pitch = tmax * sum(abs(x) for x in self.rotor_x_m) / 2.0
+        yaw = qmax * sum(abs(s) for s in self.spin) / 2.0
+        return (roll, pitch, yaw)
+
+    def effectiveness(self) -> np.ndarray:
+        """Eq. 2.36 as a 4×6 matrix B: (Fw, Mp, Mq, Mr) = B Ω²."""
+        kt, kq = self.kt_n_s2, self.kq_nm_s2
+        return np.array(
+            [
+                [kt] * N_ROTORS,
+                [-y * kt for y in self.rotor_y_m],
+                [x * kt for x in self.rotor_x_m],
+                [s * kq for s in self.spin],
+            ]
+        )
+
+    def forward(self, omega_sq: tuple[float, ...]) -> tuple[float, float, float, float]:
+        """Eq. 2.36: (Fw N, Mp, Mq, Mr N·m) produced by rotor speeds squared."""
+        kt, kq = self.kt_n_s2, self.kq_nm_s2
+        fw = kt * sum(omega_sq)
+        mp = kt * sum(-y * w for y, w in zip(self.rotor_y_m, omega_sq, strict=True))
+        mq = kt * sum(x * w for x, w in zip(self.rotor_x_m, omega_sq, strict=True))
+        mr = kq * sum(s * w for s, w in zip(self.spin, omega_sq, strict=True))
+        return (fw, mp, mq, mr)
+
+    def omega_at_full_duty(self, battery_voltage_v: float) -> float:
+        """Steady rotor speed at duty 1: a Ω² + Kv Ω = V with a = R kQ / Kt."""
+        a = self.motor_resistance_ohm * self.kq_nm_s2 / self.motor_kt_nm_a
+        kv = self.motor_kv_v_s
+        v = max(battery_voltage_v, 0.0)
+        return (-kv + math.sqrt(kv * kv + 4.0 * a * v)) / (2.0 * a)
+
+    def duty_for_omega(self, omega_rad_s: float, battery_voltage_v: float) -> float:
+        """Motor steady state d = (R kQ Ω²/Kt + Kv Ω) / V (not clamped)."""
+        a = self.motor_resistance_ohm * self.kq_nm_s2 / self.motor_kt_nm_a
+        return (a * omega_rad_s * omega_rad_s + self.motor_kv_v_s * omega_rad_s) / battery_voltage_v
+
+
+def _nominal_voltage(battery: object) -> float:
+    v = getattr(battery, "full_v", None)
+    return float(v) if isinstance(v, int | float) and v > 0.0 else 16.8
+
+
+_Row = tuple[float, float, float, float]
+
+
+def _allocation_rows(geom: MixerGeometry, mask: int) -> tuple[tuple[_Row, ...], _Row]:
+    """Per-rotor allocation coefficients for one failure mask (computed once, cached).
+
+    Returns rows (aT, ap, aq, ay) giving Ω_i² = aT T + ap Mp + aq Mq + ay Mr_residual, and
+    the yaw moment that the thrust/roll/pitch part produces per unit (T, Mp, Mq) as
+    (yT, yp, yq, 0). aT/ap/aq are the minimum-norm inverse of the (T, Mp, Mq) rows over the
+    live rotors; ay is the pure-yaw column of the full 4-row pseudo-inverse.
+    """
+    b = geom.effectiveness()
+    live = [i for i in range(N_ROTORS) if not (mask >> i) & 1]
+    rows = [(0.0, 0.0, 0.0, 0.0)] * N_ROTORS
+    if not live:
+        return tuple(rows), (0.0, 0.0, 0.0, 0.0)
+    bl = b[:, live]
+    p3 = np.linalg.pinv(bl[:3, :])  # n×3
+    p4 = np.linalg.pinv(bl)  # n×4
+    yaw0 = bl[3, :] @ p3  # yaw produced per unit T, Mp, Mq
+    for k, i in enumerate(live):
+        rows[i] = (float(p3[k, 0]), float(p3[k, 1]), float(p3[k, 2]), float(p4[k, 3]))
+    return tuple(rows), (float(yaw0[0]), float(yaw0[1]), float(yaw0[2]), 0.0)
+
+
+class Mixer:
+    """Allocates wanted thrust and moments to six duty cycles.
+
+    After each call, ``rp_scale`` (1: roll/pitch delivered in full), ``yaw_scale`` and
+    ``thrust_shift`` (collective change in normalised per-rotor units) tell the rate loop
+    whether to hold its integrators.
+    """
+
+    __slots__ = (
+        "_a_motor",
+        "_cache",
+        "_kv",
+        "_wmax2",
+        "geometry",
+        "rp_scale",
+        "thrust_shift",
+        "yaw_scale",
+    )
+
+    def __init__(self, geometry: MixerGeometry) -> None:
+        self.geometry = geometry
+        self._a_motor = geometry.motor_resistance_ohm * geometry.kq_nm_s2 / geometry.motor_kt_nm_a
+        self._kv = geometry.motor_kv_v_s
+        self._wmax2 = geometry.max_rotor_rad_s**2
+        self._cache: dict[int, tuple[tuple[_Row, ...], _Row]] = {}
+        self.rp_scale = 1.0
+        self.yaw_scale = 1.0
+        self.thrust_shift = 0.0
+        self._rows(0)
+
+    def _rows(self, mask: int) -> tuple[tuple[_Row, ...], _Row]:
+        r = self._cache.get(mask)
+        if r is None:
+            r = _allocation_rows(self.geometry, mask & (ALL_MASKS - 1))
+            self._cache[mask] = r
+        return r
+
+    def omega_avail_sq(self, battery_voltage_v: float) -> float:
+        """Ω_avail²: max rotor speed², or less if the battery cannot drive it at duty 1."""
+        w = self.geometry.omega_at_full_duty(battery_voltage_v)
+        w2 = w * w
+        return w2 if w2 < self._wmax2 else self._wmax2
+
+    def allocate(
+        self, thrust_n: float, mp_nm: float, mq_nm: float, mr_nm: float, omega_avail_sq: float,
+        failed_mask: int = 0,
+    ) -> list[float]:
+        """Normalised u_i = Ω_i²/Ω_avail² in [0, 1] for the wanted thrust and moments."""
+        rows, y0 = self._cache.get(failed_mask) or self._rows(failed_mask)
+        s = 1.0 / omega_avail_sq
+        t = thrust_n * s
+        p = mp_nm * s
+        q = mq_nm * s
+        x = [a[0] * t + a[1] * p + a[2] * q for a in rows]
+        self.rp_scale = 1.0
+        self.thrust_shift = 0.0
+        if min(x) < 0.0 or max(x) > 1.0:
+            self._desaturate(x, rows, t, p, q)
+            # yaw left over after what the (shifted, scaled) thrust/roll/pitch part makes
+            r = mr_nm * s - (
+                y0[0] * (t + self.thrust_shift) + self.rp_scale * (y0[1] * p + y0[2] * q)
+            )
+        else:
+            r = mr_nm * s - (y0[0] * t + y0[1] * p + y0[2] * q)
+        z = [xi + a[3] * r for xi, a in zip(x, rows, strict=True)]
+        if min(z) < 0.0 or max(z) > 1.0:
+            beta = 1.0
+            for xi, a in zip(x, rows, strict=True):
+                yi = a[3] * r
+                if yi > 0.0:
+                    room = (1.0 - xi) / yi
+                elif yi < 0.0:
+                    room = -xi / yi
+                else:
+                    continue
+                if room < beta:
+                    beta = room
+            if beta < 0.0:
+                beta = 0.0
+            self.yaw_scale = beta
+            z = [min(1.0, max(0.0, xi + beta * a[3] * r)) for xi, a in zip(x, rows, strict=True)]
+        else:
+            self.yaw_scale = 1.0
+        return z
+
+    def _desaturate(
+        self, x: list[float], rows: tuple[_Row, ...], t: float, p: float, q: float
+    ) -> None:
+        """Bring thrust + roll/pitch into [0, 1]: shift collective, else scale roll/pitch.
+
+        Shifting along the thrust column t̂ changes only Fw. It is feasible iff some s has
+        −x_i/t̂_i ≤ s ≤ (1−x_i)/t̂_i for all live rotors; otherwise roll/pitch r are scaled by
+        α = min_j (1/t̂_j)/(ρ_j − ρ_min), ρ_i = r_i/t̂_i, the largest α that makes it feasible.
+        """
+        live = [i for i in range(N_ROTORS) if rows[i][0] > 0.0]
+        if not live:
+            for i in range(N_ROTORS):
+                x[i] = 0.0
+            return
+        rp = [rows[i][1] * p + rows[i][2] * q for i in range(N_ROTORS)]
+        s_low, s_high = _shift_bounds(x, rows, live)
+        if s_low > s_high:
+            rho = {i: rp[i] / rows[i][0] for i in live}
+            rho_min = min(rho.values())
+            alpha = 1.0
+            for j in live:
+                span = rho[j] - rho_min
+                if span > 0.0:
+                    cand = (1.0 / rows[j][0]) / span
+                    if cand < alpha:
+                        alpha = cand
+            self.rp_scale = alpha
+            for i in range(N_ROTORS):
+                x[i] = rows[i][0] * t + alpha * rp[i]
+            s_low, s_high = _shift_bounds(x, rows, live)
+        if s_low <= s_high:
+            shift = 0.0 if s_low <= 0.0 <= s_high else (s_low if s_low > 0.0 else s_high)
+        else:  # only by rounding, after scaling
+            shift = 0.5 * (s_low + s_high)
+        self.thrust_shift = shift
+        for i in range(N_ROTORS):
+            v = x[i] + shift * rows[i][0]
+            x[i] = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+
+    def mix(
+        self,
+        thrust_n: float,
+        mp_nm: float,
+        mq_nm: float,
+        mr_nm: float,
+        battery_voltage_v: float,
+        failed_mask: int = 0,
+    ) -> Duties6:
+        """Six ESC duties in [0, 1] from the steady-state motor model at the measured voltage."""
+        v = battery_voltage_v
+        if not v > 0.5:  # no or absurd reading (also NaN): assume the nominal pack
+            v = self.geometry.nominal_voltage_v
+        a = self._a_motor
+        kv = self._kv
+        w = (-kv + math.sqrt(kv * kv + 4.0 * a * v)) / (2.0 * a)
+        w2 = w * w
+        if w2 > self._wmax2:
+            w2 = self._wmax2
+            w = self.geometry.max_rotor_rad_s
+        u = self.allocate(thrust_n, mp_nm, mq_nm, mr_nm, w2, failed_mask)
+        c1 = a * w2 / v
+        c2 = kv * w / v
+        sq = math.sqrt
+        d0, d1, d2, d3, d4, d5 = (c1 * ui + c2 * sq(ui) for ui in u)
+        return (
+            min(d0, 1.0),
+            min(d1, 1.0),
+            min(d2, 1.0),
+            min(d3, 1.0),
+            min(d4, 1.0),
+            min(d5, 1.0),
+        )
+
+
+def _shift_bounds(x: list[float], rows: tuple[_Row, ...], live: list[int]) -> tuple[float, float]:
+    s_low = -math.inf
+    s_high = math.inf
+    for i in live:
+        ti = rows[i][0]
+        lo = -x[i] / ti
+        hi = (1.0 - x[i]) / ti
+        if lo > s_low:
+            s_low = lo
+        if hi < s_high:
+            s_high = hi
+    return s_low, s_high

@@ -1,0 +1,501 @@
+"""Mission, fence and rally transfer (MAVLink mission protocol) for one link.
+
+Upload: MISSION_COUNT -> we request each seq with MISSION_REQUEST_INT and re-request on our
+own wall-time timer (MAVSDK resends nothing once items flow) -> MISSION_ACK ACCEPTED after
+the last item only; the shared :class:`MissionStore` is replaced on that final ACK, so a
+failed upload leaves the old plan. Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> we
+answer each request -> the client ACKs. Retries run on wall time (a peer's round trip does
+not speed up with the simulation).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from autopilot.mavlink.codec import MAVLinkMessage
+from autopilot.mavlink.events import Event, MissionCleared, MissionSetCurrent, MissionStored
+from autopilot.mavlink.mission_store import MISSION_TYPES, MissionStore
+from autopilot.mission_item import MissionItem
+
+SendFn = Callable[[MAVLinkMessage], None]
+NotifyFn = Callable[[int, str], None]
+ItemValidator = Callable[[MissionItem], int]
+PlanValidator = Callable[[int, tuple[MissionItem, ...]], tuple[int, str]]
+
+ACCEPTED = mavlink2.MAV_MISSION_ACCEPTED
+_SEV_WARNING = mavlink2.MAV_SEVERITY_WARNING
+_SEV_INFO = mavlink2.MAV_SEVERITY_INFO
+
+# Frames whose x/y are degE7 in MISSION_ITEM_INT and degrees in legacy MISSION_ITEM.
+GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+# Local frames: x/y are metres * 1e4 in MISSION_ITEM_INT, metres in MISSION_ITEM.
+LOCAL_FRAMES = frozenset({1, 4, 7, 8, 9, 12, 13, 20, 21})
+# The INT variant a legacy frame maps to and back (the stored item keeps what was sent).
+_TO_LEGACY_FRAME = {5: 0, 6: 3, 11: 10}
+_INT32_MAX = 2**31 - 1
+
+
+def _scaled_int(value: float, scale: float) -> int | None:
+    """``round(value * scale)`` as int32, or None when not finite or out of range."""
+    if not math.isfinite(value):
+        return None
+    v = round(value * scale)
+    return v if -_INT32_MAX <= v <= _INT32_MAX else None
+
+
+def item_from_int(m: MAVLinkMessage) -> MissionItem:
+    return MissionItem(
+        seq=m.seq,
+        frame=m.frame,
+        command=m.command,
+        current=m.current,
+        autocontinue=m.autocontinue,
+        param1=m.param1,
+        param2=m.param2,
+        param3=m.param3,
+        param4=m.param4,
+        x=m.x,
+        y=m.y,
+        z=m.z,
+        mission_type=m.mission_type,
+    )
+
+
+def item_from_legacy(m: MAVLinkMessage) -> MissionItem | int:
+    """Legacy MISSION_ITEM (float x/y) as a MissionItem, or the MAV_MISSION_* error."""
+    if m.frame in GLOBAL_FRAMES:
+        scale = 1e7
+    elif m.frame in LOCAL_FRAMES:
+        scale = 1e4
+    else:
+        scale = 1.0
+    positional = scale != 1.0
+    x = _scaled_int(m.x, scale)
+    y = _scaled_int(m.y, scale)
+    if x is None:
+        if positional:
+            return mavlink2.MAV_MISSION_INVALID_PARAM5_X
+        x = 0
+    if y is None:
+        if positional:
+            return mavlink2.MAV_MISSION_INVALID_PARAM6_Y
+        y = 0
+    return MissionItem(
+        seq=m.seq,
+        frame=m.frame,
+        command=m.command,
+        current=m.current,
+        autocontinue=m.autocontinue,
+        param1=m.param1,
+        param2=m.param2,
+        param3=m.param3,
+        param4=m.param4,
+        x=x,
+        y=y,
+        z=m.z,
+        mission_type=m.mission_type,
+    )
+
+
+def item_int_message(it: MissionItem, target: tuple[int, int]) -> MAVLinkMessage:
+    return mavlink2.MAVLink_mission_item_int_message(
+        target[0], target[1], it.seq, it.frame, it.command, it.current, it.autocontinue,
+        it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z, it.mission_type,
+    )  # fmt: skip
+
+
+def item_legacy_message(it: MissionItem, target: tuple[int, int]) -> MAVLinkMessage:
+    if it.frame in GLOBAL_FRAMES:
+        scale = 1e-7
+    elif it.frame in LOCAL_FRAMES:
+        scale = 1e-4
+    else:
+        scale = 1.0
+    frame = _TO_LEGACY_FRAME.get(it.frame, it.frame)
+    return mavlink2.MAVLink_mission_item_message(
+        target[0], target[1], it.seq, frame, it.command, it.current, it.autocontinue,
+        it.param1, it.param2, it.param3, it.param4, it.x * scale, it.y * scale, it.z,
+        it.mission_type,
+    )  # fmt: skip
+
+
+@dataclass(slots=True)
+class _Upload:
+    mission_type: int
+    count: int
+    peer: tuple[int, int]
+    items: list[MissionItem]
+    last_request_us: int
+    retries: int = 0
+
+
+@dataclass(slots=True)
+class _Download:
+    mission_type: int
+    items: tuple[MissionItem, ...]
+    peer: tuple[int, int]
+    count_sent_us: int
+    last_activity_us: int
+    got_request: bool = False
+    count_resends: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class _Done:
+    """The last upload that completed, to re-ACK a resent last item whose ACK was lost."""
+
+    mission_type: int
+    count: int
+    peer: tuple[int, int]
+    result: int
+    done_us: int
+
+
+class MissionTransfer:
+    """Upload and download state machines of one link (one transfer each at a time)."""
+
+    def __init__(
+        self,
+        store: MissionStore,
+        validate_item: ItemValidator,
+        validate_plan: PlanValidator,
+        send: SendFn,
+        notify: NotifyFn,
+        *,
+        max_items: int = 1000,
+        retry_us: int = 250_000,
+        max_retries: int = 5,
+        count_resend_us: int = 500_000,
+        idle_timeout_us: int = 5_000_000,
+    ) -> None:
+        self._store = store
+        self._validate_item = validate_item
+        self._validate_plan = validate_plan
+        self._send = send
+        self._notify = notify
+        self.max_items = max_items
+        self.retry_us = retry_us
+        self.max_retries = max_retries
+        self.count_resend_us = count_resend_us
+        self.idle_timeout_us = idle_timeout_us
+        self._up: _Upload | None = None
+        self._down: _Download | None = None
+        self._done: _Done | None = None
+        self.requests_resent = 0
+        self.uploads_ok = 0
+        self.uploads_failed = 0
+        self.ignored = 0
+
+    @property
+    def uploading(self) -> bool:
+        return self._up is not None
+
+    @property
+    def downloading(self) -> bool:
+        return self._down is not None
+
+    # ---- input ---------------------------------------------------------------------------
+
+    def handle(self, msg: MAVLinkMessage, peer: tuple[int, int], wall_us: int) -> list[Event]:
+        """Process one mission-protocol message from ``peer`` (already addressed to us)."""
+        t = msg.get_type()
+        if t == "MISSION_COUNT":
+            return self._on_count(msg, peer, wall_us)
+        if t == "MISSION_ITEM_INT":
+            return self._on_item(item_from_int(msg), peer, wall_us)
+        if t == "MISSION_ITEM":
+            item = item_from_legacy(msg)
+            if isinstance(item, int):
+                return self._fail_upload_item(msg.seq, msg.mission_type, item, peer)
+            return self._on_item(item, peer, wall_us)
+        if t == "MISSION_REQUEST_LIST":
+            self._on_request_list(msg.mission_type, peer, wall_us)
+        elif t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            self._on_request(msg, peer, wall_us, legacy=t == "MISSION_REQUEST")
+        elif t == "MISSION_ACK":
+            self._on_ack(msg, peer)
+        elif t == "MISSION_CLEAR_ALL":
+            return self._on_clear(msg.mission_type, peer)
+        elif t == "MISSION_SET_CURRENT":
+            n = len(self._store.get(mavlink2.MAV_MISSION_TYPE_MISSION))
+            if 0 <= msg.seq < n:
+                return [MissionSetCurrent(msg.seq)]
+            self._notify(_SEV_WARNING, f"Set current item {msg.seq}: out of range (0..{n - 1})")
+        return []
+
+    def _ack(self, peer: tuple[int, int], result: int, mission_type: int) -> None:
+        self._send(mavlink2.MAVLink_mission_ack_message(peer[0], peer[1], result, mission_type))
+
+    def _request(self, up: _Upload, seq: int, wall_us: int) -> None:
+        self._send(
+            mavlink2.MAVLink_mission_request_int_message(
+                up.peer[0], up.peer[1], seq, up.mission_type
+            )
+        )
+        up.last_request_us = wall_us
+
+    def _on_count(self, msg: MAVLinkMessage, peer: tuple[int, int], wall_us: int) -> list[Event]:
+        mtype = msg.mission_type
+        if mtype not in MISSION_TYPES:
+            self._ack(peer, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)
+            return []
+        self._up = None  # a new COUNT restarts any upload on this link
+        self._done = None
+        if msg.count == 0:
+            self._store.clear(mtype)
+            self._ack(peer, ACCEPTED, mtype)
+            return [MissionCleared(mtype)]
+        if msg.count > self.max_items:
+            self._ack(peer, mavlink2.MAV_MISSION_NO_SPACE, mtype)
+            self._notify(_SEV_WARNING, f"Plan of {msg.count} items: at most {self.max_items}")
+            return []
+        self._up = _Upload(mtype, msg.count, peer, [], wall_us)
+        self._request(self._up, 0, wall_us)
+        return []
+
+    def _fail_upload_item(
+        self, seq: int, mission_type: int, result: int, peer: tuple[int, int]
+    ) -> list[Event]:
+        up = self._up
+        if up is None or up.peer != peer or mission_type != up.mission_type:
+            self.ignored += 1
+            return []
+        if seq != len(up.items):
+            return []
+        self._ack(peer, result, mission_type)
+        self._notify(_SEV_WARNING, f"Plan item {seq} rejected: {_result_name(result)}")
+        self._up = None
+        self.uploads_failed += 1
+        return []
+
+    def _on_item(self, item: MissionItem, peer: tuple[int, int], wall_us: int) -> list[Event]:
+        up = self._up
+        if up is None or up.peer != peer or item.mission_type != up.mission_type:
+            done = self._done
+            if (
+                done is not None
+                and done.peer == peer
+                and done.mission_type == item.mission_type
+                and item.seq == done.count - 1
+            ):
+                self._ack(peer, done.result, done.mission_type)  # our final ACK was lost
+            else:
+                self.ignored += 1
+            return []
+        expected = len(up.items)
+        if item.seq != expected:
+            self.ignored += 1  # a duplicate; the retry timer asks again for ``expected``
+            return []
+        result = self._validate_item(item)
+        if result != ACCEPTED:
+            return self._fail_upload_item(item.seq, item.mission_type, result, peer)
+        up.items.append(item)
+        up.retries = 0
+        if len(up.items) < up.count:
+            self._request(up, len(up.items), wall_us)
+            return []
+        return self._finish_upload(up, wall_us)
+
+    def _finish_upload(self, up: _Upload, wall_us: int) -> list[Event]:
+        self._up = None
+        items = tuple(up.items)
+        result, text = self._validate_plan(up.mission_type, items)
+        self._done = _Done(up.mission_type, up.count, up.peer, result, wall_us)
+        if result != ACCEPTED:
+            self._ack(up.peer, result, up.mission_type)
+            self._notify(_SEV_WARNING, text or f"Plan rejected: {_result_name(result)}")
+            self.uploads_failed += 1
+            return []
+        self._store.replace(up.mission_type, items)
+        self._ack(up.peer, ACCEPTED, up.mission_type)
+        self.uploads_ok += 1
+        return [MissionStored(up.mission_type, items)]
+
+    def _on_request_list(self, mission_type: int, peer: tuple[int, int], wall_us: int) -> None:
+        if mission_type not in MISSION_TYPES:
+            self._ack(peer, mavlink2.MAV_MISSION_UNSUPPORTED, mission_type)
+            return
+        items = self._store.get(mission_type)
+        self._send(mavlink2.MAVLink_mission_count_message(peer[0], peer[1], len(items), mission_type))
+        # count 0: the client ACKs at once and nothing more is expected of us
+        self._down = _Download(mission_type, items, peer, wall_us, wall_us) if items else None
+
+    def _on_request(
+        self, msg: MAVLinkMessage, peer: tuple[int, int], wall_us: int, legacy: bool
+    ) -> None:
+        down = self._down
+        if down is not None and down.peer == peer and down.mission_type == msg.mission_type:
+            down.got_request = True
+            down.last_activity_us = wall_us
+            items = down.items
+        elif msg.mission_type in MISSION_TYPES:
+            items = self._store.get(msg.mission_type)  # a request without a list: serve it
+        else:
+            self._ack(peer, mavlink2.MAV_MISSION_UNSUPPORTED, msg.mission_type)
+            return
+        if not 0 <= msg.seq < len(items):
+            self._ack(peer, mavlink2.MAV_MISSION_INVALID_SEQUENCE, msg.mission_type)
+            return
+        it = items[msg.seq]
+        self._send(item_legacy_message(it, peer) if legacy else item_int_message(it, peer))
+
+    def _on_ack(self, msg: MAVLinkMessage, peer: tuple[int, int]) -> None:
+        up = self._up
+        if up is not None and up.peer == peer and up.mission_type == msg.mission_type:
+            self._up = None  # the client cancelled its upload: the old plan stays
+            self.uploads_failed += 1
+            return
+        down = self._down
+        if down is not None and down.peer == peer and down.mission_type == msg.mission_type:
+            self._down = None
+
+    def _on_clear(self, mission_type: int, peer: tuple[int, int]) -> list[Event]:
+        if mission_type == mavlink2.MAV_MISSION_TYPE_ALL:
+            for t in MISSION_TYPES:
+                self._store.clear(t)
+            self._ack(peer, ACCEPTED, mission_type)
+            return [MissionCleared(t) for t in MISSION_TYPES]
+        if mission_type not in MISSION_TYPES:
+            self._ack(peer, mavlink2.MAV_MISSION_UNSUPPORTED, mission_type)
+            return []
+        self._store.clear(mission_type)
+        self._ack(peer, ACCEPTED, mission_type)
+        return [MissionCleared(mission_type)]
+
+    # ---- timers --------------------------------------------------------------------------
+
+    def next_timer_us(self) -> int | None:
+        """Wall time of the next retry or timeout, None when idle."""
+        times: list[int] = []
+        if self._up is not None:
+            times.append(self._up.last_request_us + self.retry_us)
+        d = self._down
+        if d is not None:
+            if not d.got_request and d.count_resends < self.max_retries:
+                times.append(d.count_sent_us + self.count_resend_us)
+            times.append(d.last_activity_us + self.idle_timeout_us)
+        return min(times) if times else None
+
+    def poll(self, wall_us: int) -> None:
+        """Re-request a missing item, resend an unanswered COUNT, or give up."""
+        up = self._up
+        if up is not None and wall_us - up.last_request_us >= self.retry_us:
+            if up.retries >= self.max_retries:
+                self._up = None
+                self.uploads_failed += 1
+                self._ack(up.peer, mavlink2.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
+                self._notify(_SEV_WARNING, f"Plan upload timed out at item {len(up.items)}")
+            else:
+                up.retries += 1
+                self.requests_resent += 1
+                self._request(up, len(up.items), wall_us)
+        d = self._down
+        if d is None:
+            return
+        if wall_us - d.last_activity_us >= self.idle_timeout_us:
+            self._down = None  # the client went away (or its final ACK was lost)
+        elif (
+            not d.got_request
+            and d.count_resends < self.max_retries
+            and wall_us - d.count_sent_us >= self.count_resend_us
+        ):
+            # Only while nothing was requested yet: a COUNT after items flowed would make
+            # MAVSDK restart its download and append the items twice.
+            d.count_resends += 1
+            d.count_sent_us = wall_us
+            self._send(
+                mavlink2.MAVLink_mission_count_message(
+                    d.peer[0], d.peer[1], len(d.items), d.mission_type
+                )
+            )
+
+
+def _result_name(result: int) -> str:
+    entry = mavlink2.enums["MAV_MISSION_RESULT"].get(result)
+    return entry.name if entry is not None else str(result)
+
+
+# ---- default validators ---------------------------------------------------------------
+
+FRAMES_POSITION = frozenset({0, 3, 5, 6})  # global AMSL / relative alt, float and INT
+FRAMES_ANY = frozenset({0, 2, 3, 5, 6})  # DO items: MAVSDK and QGC send frame 2 (MISSION)
+
+# Commands with a position (x/y/z checked) and commands without, per mission type.
+NAV_POSITION_COMMANDS = frozenset({16, 17, 18, 19, 21, 22, 31, 82, 195, 201})
+NO_POSITION_COMMANDS = frozenset(
+    {20, 93, 112, 177, 178, 179, 189, 197, 200, 203, 205, 206, 214, 530, 531, 1000, 1001,
+     2000, 2001, 2003, 2004, 2500, 2501, 3000}
+)  # fmt: skip
+FENCE_COMMANDS = frozenset({5001, 5002, 5003, 5004})
+RALLY_COMMANDS = frozenset({5100})
+
+
+def default_validate_item(item: MissionItem) -> int:
+    """Structural checks a vehicle needs before it can fly an item: command, frame, lat/lon.
+
+    The vehicle may wrap this with its own limits (altitude, distance from home, …).
+    """
+    cmd = item.command
+    if item.mission_type == mavlink2.MAV_MISSION_TYPE_MISSION:
+        positional = cmd in NAV_POSITION_COMMANDS
+        if not positional and cmd not in NO_POSITION_COMMANDS:
+            return mavlink2.MAV_MISSION_UNSUPPORTED
+    elif item.mission_type == mavlink2.MAV_MISSION_TYPE_FENCE:
+        if cmd not in FENCE_COMMANDS:
+            return mavlink2.MAV_MISSION_UNSUPPORTED
+        positional = True
+        if cmd in (5001, 5002) and not (math.isfinite(item.param1) and item.param1 >= 3):
+            return mavlink2.MAV_MISSION_INVALID_PARAM1  # polygon vertex count
+        if cmd in (5003, 5004) and not (math.isfinite(item.param1) and item.param1 >= 0):
+            return mavlink2.MAV_MISSION_INVALID_PARAM1  # circle radius (0 allowed)
+    elif item.mission_type == mavlink2.MAV_MISSION_TYPE_RALLY:
+        if cmd not in RALLY_COMMANDS:
+            return mavlink2.MAV_MISSION_UNSUPPORTED
+        positional = True
+    else:
+        return mavlink2.MAV_MISSION_UNSUPPORTED
+    if not positional:
+        return ACCEPTED if item.frame in FRAMES_ANY else mavlink2.MAV_MISSION_UNSUPPORTED_FRAME
+    if item.frame not in FRAMES_POSITION:
+        return mavlink2.MAV_MISSION_UNSUPPORTED_FRAME
+    if cmd == 22 and item.x == 0 and item.y == 0:
+        pass  # takeoff without a position: climb where the vehicle stands
+    elif not -900_000_000 <= item.x <= 900_000_000:
+        return mavlink2.MAV_MISSION_INVALID_PARAM5_X
+    elif not -1_800_000_000 <= item.y <= 1_800_000_000:
+        return mavlink2.MAV_MISSION_INVALID_PARAM6_Y
+    if item.mission_type == mavlink2.MAV_MISSION_TYPE_MISSION and not math.isfinite(item.z):
+        return mavlink2.MAV_MISSION_INVALID_PARAM7
+    return ACCEPTED
+
+
+def default_validate_plan(mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
+    """Whole-plan checks: fence polygons complete, DO_JUMP targets inside the plan."""
+    n = len(items)
+    if mission_type == mavlink2.MAV_MISSION_TYPE_FENCE:
+        i = 0
+        while i < n:
+            it = items[i]
+            if it.command in (5001, 5002):
+                k = int(it.param1)
+                run = items[i : i + k]
+                if len(run) != k or any(
+                    r.command != it.command or int(r.param1) != k for r in run
+                ):
+                    return mavlink2.MAV_MISSION_INVALID_PARAM1, (
+                        f"Fence polygon at item {i}: {k} vertices announced, not all present"
+                    )
+                i += k
+            else:
+                i += 1
+    elif mission_type == mavlink2.MAV_MISSION_TYPE_MISSION:
+        for it in items:
+            if it.command == 177 and not (math.isfinite(it.param1) and 0 <= it.param1 < n):
+                return mavlink2.MAV_MISSION_INVALID_PARAM1, (
+                    f"DO_JUMP at item {it.seq}: target {it.param1:g} outside the plan"
+                )
+    return ACCEPTED, ""

@@ -1,0 +1,261 @@
+"""The simulated vehicle in one object, with no I/O: plant, sensors, flight stack, links.
+
+``tick()`` advances the one sim clock by a fast step (plant + attitude/rate loop); the
+outer loop (commander, mission, position control) and the slow sensors run on dividers of
+the same clock. Bytes come in through ``receive()`` and go out through ``outgoing()``;
+the runner moves them over UDP and paces the clock (real time, N x, or as fast as the CPU
+allows). This split keeps every run reproducible: with no peer and the same seed, the same
+sequence of ticks gives the same flight log bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.clock import US_PER_S, RateDivider, SimClock
+from autopilot.commander import Commander
+from autopilot.control.cascade import ControlCascade
+from autopilot.estimate import Estimate
+from autopilot.estimator import TruthAnchoredEstimator
+from autopilot.flight_log import FlightLog
+from autopilot.mavlink.endpoint import LinkEndpoint
+from autopilot.mavlink.events import (
+    CommandRequest,
+    MissionCleared,
+    MissionSetCurrent,
+    MissionStored,
+    ParamChanged,
+    VehicleMessage,
+)
+from autopilot.mavlink.mission_transfer import MissionStore
+from autopilot.mission_item import MISSION_TYPE_MISSION
+from autopilot.mission_validation import validate_item, validate_plan
+from autopilot.params import ParamStore, default_store
+from autopilot.telemetry_source import VehicleTelemetry
+from sim.geodesy import PX4_SITL_HOME, GeoOrigin
+from sim.plant import PlantState, initial_state, step
+from sim.sensors import BaroSample, GnssFix, ImuSample, MagSample, SensorParams, SensorSuite
+from sim.vehicle_params import DEFAULT_VEHICLE, VehicleParams
+
+FAST_RATE_HZ = 250
+OUTER_RATE_HZ = 50
+SLOW_SENSOR_RATE_HZ = 50
+FAST_DT_US = US_PER_S // FAST_RATE_HZ
+
+MAV_COMP_ID_AUTOPILOT1 = 1
+NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleConfig:
+    """Everything that fixes a run: identity, home, airframe, seed, preloaded plans."""
+
+    instance: int = 0
+    home: GeoOrigin = PX4_SITL_HOME
+    vehicle: VehicleParams = DEFAULT_VEHICLE
+    sensors: SensorParams = field(default_factory=SensorParams)
+    seed: int = 0
+    links: int = 2
+
+    @property
+    def sysid(self) -> int:
+        return 1 + self.instance
+
+
+class Vehicle:
+    """Plant + flight stack + MAVLink endpoints, advanced one fast tick at a time."""
+
+    def __init__(
+        self,
+        config: VehicleConfig,
+        params: ParamStore | None = None,
+        frame_sink: Callable[[bytes], None] | None = None,
+    ) -> None:
+        self.config = config
+        self.params = params if params is not None else default_store()
+        self.params.set("MAV_SYS_ID", config.sysid)
+        self.clock = SimClock()
+        seeds = np.random.SeedSequence(config.seed)
+        sensor_seed, = seeds.spawn(1)
+        self.sensors = SensorSuite(config.sensors, config.home, np.random.default_rng(sensor_seed))
+        self.plant: PlantState = initial_state(config.vehicle)
+        self.duty: tuple[float, ...] = NO_DUTY
+        self.failed_motor_mask = 0
+        self.wind_ned_m_s = (0.0, 0.0, 0.0)
+        self.estimator = TruthAnchoredEstimator(use_truth=self.params.get_int("SYS_EST_TRUTH") == 1)
+        self.commander = Commander(self.params, config.home)
+        self.cascade = ControlCascade(self.params, config.vehicle)
+        self.missions = MissionStore()
+        self.telemetry = VehicleTelemetry(self)
+        self.links = [
+            LinkEndpoint(
+                config.sysid,
+                MAV_COMP_ID_AUTOPILOT1,
+                self.params,
+                self.missions,
+                self.telemetry,
+                validate_item,
+                validate_plan,
+                frame_sink=frame_sink,
+            )
+            for _ in range(config.links)
+        ]
+        self._outer = RateDivider(OUTER_RATE_HZ)
+        self._slow = RateDivider(SLOW_SENSOR_RATE_HZ)
+        self.imu: ImuSample = self.sensors.imu(self.plant, 0)
+        self.baro: BaroSample = self.sensors.baro(self.plant, 0)
+        self.mag: MagSample = self.sensors.mag(self.plant, 0)
+        self.gnss: GnssFix | None = None
+        self.estimate: Estimate = self.estimator.update(
+            0, self.imu, self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz
+        )
+        self.setpoint = self.commander.update(self.estimate, 0, 0.0)
+        self.log = FlightLog()
+        self.ever_airborne = False
+        self.params.on_change(self._on_param_change)
+
+    # ----------------------------------------------------------------- time
+    @property
+    def now_us(self) -> int:
+        return self.clock.now_us
+
+    def tick(self) -> None:
+        """Advance one fast step: plant, IMU, estimate, (outer loop when due), inner loop."""
+        now = self.clock.advance(FAST_DT_US)
+        cfg = self.config
+        s = step(
+            self.plant,
+            self.duty,
+            cfg.vehicle,
+            FAST_DT_US / US_PER_S,
+            self.wind_ned_m_s,
+            self.failed_motor_mask,
+        )
+        self.plant = s
+        self.imu = self.sensors.imu(s, now)
+        fix = self.sensors.gnss(s, now)
+        if fix is not None:
+            self.gnss = fix
+            self.estimator.on_gnss(
+                fix, s.pos_ned_m, cfg.home.to_ned(fix.lat_deg, fix.lon_deg, fix.alt_amsl_m)
+            )
+        est = self.estimator.update(now, self.imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
+        self.estimate = est
+        if self._slow.due(now):
+            self.baro = self.sensors.baro(s, now)
+            self.mag = self.sensors.mag(s, now)
+        if self._outer.due(now):
+            self._outer_loop(est, now)
+        if self.commander.armed:
+            self.duty = self.cascade.update_inner(
+                est, s.battery_voltage_v, FAST_DT_US / US_PER_S
+            )
+        else:
+            self.duty = NO_DUTY
+
+    def _outer_loop(self, est: Estimate, now: int) -> None:
+        was_armed = self.commander.armed
+        self.setpoint = self.commander.update(est, now, self.cascade.thrust_target)
+        if self.commander.armed and not was_armed:
+            self.cascade.reset()
+        self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
+        if not self.plant.on_ground:
+            self.ever_airborne = True
+        self._flush_commander_outbox()
+        self.log.append(now, self)
+
+    def run_for(self, seconds: float) -> None:
+        """Advance ``seconds`` of sim time (headless helper for tests and benchmarks)."""
+        end = self.clock.now_us + round(seconds * US_PER_S)
+        while self.clock.now_us < end:
+            self.tick()
+
+    # -------------------------------------------------------------- MAVLink
+    def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
+        """Route every raw frame in and out of every link to ``sink`` (the .tlog)."""
+        for link in self.links:
+            link.frame_sink = sink
+
+    def receive(self, link_index: int, data: bytes, wall_us: int) -> None:
+        """Feed one datagram from a link and act on what it asked for."""
+        link = self.links[link_index]
+        for ev in link.receive(data, self.clock.now_us, wall_us):
+            self._handle_event(link, ev)
+
+    def _handle_event(self, link: LinkEndpoint, ev: object) -> None:
+        now = self.clock.now_us
+        if isinstance(ev, CommandRequest):
+            out = self.commander.handle_command(ev, self.estimate, now)
+            link.ack_command(ev, out.result)
+            if out.text:
+                self.broadcast_statustext(out.severity, out.text)
+            self._flush_commander_outbox()
+        elif isinstance(ev, VehicleMessage):
+            self.commander.on_vehicle_message(ev.msg, self.estimate, now)
+        elif isinstance(ev, MissionStored):
+            if ev.mission_type == MISSION_TYPE_MISSION:
+                self.commander.on_mission_stored(ev.items)
+        elif isinstance(ev, MissionCleared):
+            if ev.mission_type == MISSION_TYPE_MISSION:
+                self.commander.on_mission_cleared()
+        elif isinstance(ev, MissionSetCurrent):
+            self.commander.on_mission_set_current(ev.seq)
+        elif isinstance(ev, ParamChanged):
+            pass  # components subscribed through ParamStore.on_change
+
+    def _on_param_change(self, name: str, value: float) -> None:
+        if name == "SYS_EST_TRUTH":
+            self.estimator.use_truth = round(value) == 1
+
+    def outgoing(self, link_index: int, wall_us: int) -> list[bytes]:
+        return self.links[link_index].outgoing(self.clock.now_us, wall_us)
+
+    def broadcast_statustext(self, severity: int, text: str) -> None:
+        for link in self.links:
+            link.statustext(severity, text)
+
+    def _flush_commander_outbox(self) -> None:
+        for item in self.commander.drain_outbox():
+            kind = type(item).__name__
+            if kind == "StatusText":
+                self.broadcast_statustext(item.severity, item.text)  # type: ignore[attr-defined]
+            elif kind == "ItemReached":
+                msg = self.telemetry.mission_item_reached(item.seq)  # type: ignore[attr-defined]
+                for link in self.links:
+                    link.send(msg)
+
+    # ---------------------------------------------------------------- plans
+    def preload_plan(self, path: Path) -> None:
+        """Store a QGC .plan as if a ground station had uploaded it (bad items refused)."""
+        from autopilot.qgc_plan import PlanError, load_plan
+
+        plans = load_plan(path)
+        for mtype, items in plans.items():
+            if not items:
+                continue
+            for it in items:
+                res = validate_item(it)
+                if res != 0:
+                    raise PlanError(f"{path}: item {it.seq} (command {it.command}) refused: {res}")
+            res, text = validate_plan(mtype, items)
+            if res != 0:
+                raise PlanError(f"{path}: {text}")
+            self.missions.replace(mtype, items)
+            if mtype == MISSION_TYPE_MISSION:
+                self.commander.on_mission_stored(items)
+
+    @property
+    def landed_and_disarmed(self) -> bool:
+        return self.ever_airborne and not self.commander.armed and self.plant.on_ground
+
+    def truth_altitude_m(self) -> float:
+        return -self.plant.pos_ned_m[2]
+
+    def horizontal_distance_from_home_m(self) -> float:
+        n, e, _ = self.plant.pos_ned_m
+        return math.hypot(n, e)

@@ -1,0 +1,5 @@
+"""Pure physics of the simulated hexacopter: plant, motors, battery, ground, sensors.
+
+Nothing here imports from ``autopilot``; step functions take state, inputs, parameters and
+a time step and return new state. Randomness comes from a ``numpy.random.Generator``.
+"""
