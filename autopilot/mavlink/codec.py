@@ -8,8 +8,9 @@ are counted and dropped, because a peer's bad input must not reach the flight st
 from __future__ import annotations
 
 from pymavlink.dialects.v20 import common as mavlink2
+from pymavlink.dialects.v20.common import MAVLink_message as MAVLinkMessage
 
-MAVLinkMessage = mavlink2.MAVLink_message
+__all__ = ["Codec", "MAVLinkMessage"]
 
 
 class Codec:
@@ -64,7 +65,7 @@ class Codec:
             if p.buf_len() > 0:
                 self.bad_frames += 1
                 self._parser = self._new_parser()
-        except Exception:  # noqa: BLE001 - peer bytes must never raise out of the link
+        except Exception:  # peer bytes must never raise out of the link
             self.bad_frames += 1
             self._parser = self._new_parser()
         return out

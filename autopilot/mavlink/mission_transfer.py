@@ -130,7 +130,7 @@ class _Upload:
     peer: tuple[int, int]
     items: list[MissionItem]
     last_request_us: int
-    retries: int = 0
+    last_progress_us: int
 
 
 @dataclass(slots=True)
@@ -168,9 +168,9 @@ class MissionTransfer:
         *,
         max_items: int = 1000,
         retry_us: int = 250_000,
-        max_retries: int = 5,
+        timeout_us: int = 5_000_000,
+        count_resends: int = 5,
         count_resend_us: int = 500_000,
-        idle_timeout_us: int = 5_000_000,
     ) -> None:
         self._store = store
         self._validate_item = validate_item
@@ -179,9 +179,9 @@ class MissionTransfer:
         self._notify = notify
         self.max_items = max_items
         self.retry_us = retry_us
-        self.max_retries = max_retries
+        self.timeout_us = timeout_us
+        self.count_resends = count_resends
         self.count_resend_us = count_resend_us
-        self.idle_timeout_us = idle_timeout_us
         self._up: _Upload | None = None
         self._down: _Download | None = None
         self._done: _Done | None = None
@@ -253,7 +253,7 @@ class MissionTransfer:
             self._ack(peer, mavlink2.MAV_MISSION_NO_SPACE, mtype)
             self._notify(_SEV_WARNING, f"Plan of {msg.count} items: at most {self.max_items}")
             return []
-        self._up = _Upload(mtype, msg.count, peer, [], wall_us)
+        self._up = _Upload(mtype, msg.count, peer, [], wall_us, wall_us)
         self._request(self._up, 0, wall_us)
         return []
 
@@ -294,7 +294,7 @@ class MissionTransfer:
         if result != ACCEPTED:
             return self._fail_upload_item(item.seq, item.mission_type, result, peer)
         up.items.append(item)
-        up.retries = 0
+        up.last_progress_us = wall_us
         if len(up.items) < up.count:
             self._request(up, len(up.items), wall_us)
             return []
@@ -320,7 +320,9 @@ class MissionTransfer:
             self._ack(peer, mavlink2.MAV_MISSION_UNSUPPORTED, mission_type)
             return
         items = self._store.get(mission_type)
-        self._send(mavlink2.MAVLink_mission_count_message(peer[0], peer[1], len(items), mission_type))
+        self._send(
+            mavlink2.MAVLink_mission_count_message(peer[0], peer[1], len(items), mission_type)
+        )
         # count 0: the client ACKs at once and nothing more is expected of us
         self._down = _Download(mission_type, items, peer, wall_us, wall_us) if items else None
 
@@ -371,36 +373,42 @@ class MissionTransfer:
     def next_timer_us(self) -> int | None:
         """Wall time of the next retry or timeout, None when idle."""
         times: list[int] = []
-        if self._up is not None:
-            times.append(self._up.last_request_us + self.retry_us)
+        up = self._up
+        if up is not None:
+            times.append(up.last_request_us + self.retry_us)
+            times.append(up.last_progress_us + self.timeout_us)
         d = self._down
         if d is not None:
-            if not d.got_request and d.count_resends < self.max_retries:
+            if not d.got_request and d.count_resends < self.count_resends:
                 times.append(d.count_sent_us + self.count_resend_us)
-            times.append(d.last_activity_us + self.idle_timeout_us)
+            times.append(d.last_activity_us + self.timeout_us)
         return min(times) if times else None
 
     def poll(self, wall_us: int) -> None:
-        """Re-request a missing item, resend an unanswered COUNT, or give up."""
+        """Re-request a missing item, resend an unanswered COUNT, or give up.
+
+        As PX4: re-request every ``retry_us`` and cancel after ``timeout_us`` without an
+        accepted item. Re-requesting more often would not help MAVSDK, which counts every
+        resend of an item against its own limit of 5 sends.
+        """
         up = self._up
-        if up is not None and wall_us - up.last_request_us >= self.retry_us:
-            if up.retries >= self.max_retries:
+        if up is not None:
+            if wall_us - up.last_progress_us >= self.timeout_us:
                 self._up = None
                 self.uploads_failed += 1
                 self._ack(up.peer, mavlink2.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
                 self._notify(_SEV_WARNING, f"Plan upload timed out at item {len(up.items)}")
-            else:
-                up.retries += 1
+            elif wall_us - up.last_request_us >= self.retry_us:
                 self.requests_resent += 1
                 self._request(up, len(up.items), wall_us)
         d = self._down
         if d is None:
             return
-        if wall_us - d.last_activity_us >= self.idle_timeout_us:
+        if wall_us - d.last_activity_us >= self.timeout_us:
             self._down = None  # the client went away (or its final ACK was lost)
         elif (
             not d.got_request
-            and d.count_resends < self.max_retries
+            and d.count_resends < self.count_resends
             and wall_us - d.count_sent_us >= self.count_resend_us
         ):
             # Only while nothing was requested yet: a COUNT after items flowed would make
@@ -416,7 +424,7 @@ class MissionTransfer:
 
 def _result_name(result: int) -> str:
     entry = mavlink2.enums["MAV_MISSION_RESULT"].get(result)
-    return entry.name if entry is not None else str(result)
+    return entry.name.removeprefix("MAV_MISSION_") if entry is not None else str(result)
 
 
 # ---- default validators ---------------------------------------------------------------
@@ -483,9 +491,7 @@ def default_validate_plan(mission_type: int, items: tuple[MissionItem, ...]) -> 
             if it.command in (5001, 5002):
                 k = int(it.param1)
                 run = items[i : i + k]
-                if len(run) != k or any(
-                    r.command != it.command or int(r.param1) != k for r in run
-                ):
+                if len(run) != k or any(r.command != it.command or int(r.param1) != k for r in run):
                     return mavlink2.MAV_MISSION_INVALID_PARAM1, (
                         f"Fence polygon at item {i}: {k} vertices announced, not all present"
                     )

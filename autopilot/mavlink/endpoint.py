@@ -1,0 +1,296 @@
+"""One MAVLink link, sans I/O: bytes and time in, events and frames out.
+
+``receive`` decodes a datagram, drops what is not for us, answers the protocols it owns
+(mission transfer, parameters, message intervals, PING, TIMESYNC) and returns the
+:mod:`events` the vehicle acts on. ``outgoing`` returns the frames due now: queued
+replies, paced parameter lists, mission retries and scheduled telemetry. Telemetry runs
+on sim time; retries that wait on the peer run on wall time, so speed-ups cannot trip them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Protocol
+
+from pymavlink.dialects.v20 import common as mavlink2
+
+from autopilot.mavlink.codec import Codec, MAVLinkMessage
+from autopilot.mavlink.events import (
+    CommandRequest,
+    Event,
+    PeerHeartbeat,
+    VehicleMessage,
+)
+from autopilot.mavlink.mission_store import MissionStore
+from autopilot.mavlink.mission_transfer import ItemValidator, MissionTransfer, PlanValidator
+from autopilot.mavlink.param_protocol import ParamProtocol
+from autopilot.mavlink.telemetry_scheduler import TelemetryScheduler
+from autopilot.params import ParamStore
+
+STATUSTEXT_LEN = 50
+
+_MISSION_TYPES = frozenset(
+    {
+        "MISSION_COUNT",
+        "MISSION_ITEM_INT",
+        "MISSION_ITEM",
+        "MISSION_REQUEST_LIST",
+        "MISSION_REQUEST_INT",
+        "MISSION_REQUEST",
+        "MISSION_ACK",
+        "MISSION_CLEAR_ALL",
+        "MISSION_SET_CURRENT",
+    }
+)
+_PARAM_TYPES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
+_VEHICLE_TYPES = frozenset(
+    {
+        "SET_POSITION_TARGET_LOCAL_NED",
+        "SET_POSITION_TARGET_GLOBAL_INT",
+        "SET_ATTITUDE_TARGET",
+        "MANUAL_CONTROL",
+    }
+)
+
+CMD_GET_MESSAGE_INTERVAL = mavlink2.MAV_CMD_GET_MESSAGE_INTERVAL  # 510
+CMD_SET_MESSAGE_INTERVAL = mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
+CMD_REQUEST_MESSAGE = mavlink2.MAV_CMD_REQUEST_MESSAGE  # 512
+CMD_REQUEST_AUTOPILOT_CAPABILITIES = mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES  # 520
+CMD_GET_HOME_POSITION = mavlink2.MAV_CMD_GET_HOME_POSITION  # 410, legacy
+
+
+class TelemetrySource(Protocol):
+    def build(self, msg_id: int, sim_us: int) -> MAVLinkMessage | None:
+        """Current content of a telemetry message, None if not available."""
+        ...
+
+
+def _as_int(x: float) -> int | None:
+    return int(x) if math.isfinite(x) and abs(x) < 2**31 else None
+
+
+class LinkEndpoint:
+    """Protocol state of one link (one peer address) of the vehicle."""
+
+    def __init__(
+        self,
+        sysid: int,
+        compid: int,
+        params: ParamStore,
+        missions: MissionStore,
+        telemetry: TelemetrySource,
+        validate_item: ItemValidator,
+        validate_plan: PlanValidator,
+        frame_sink: Callable[[bytes], None] | None = None,
+    ) -> None:
+        self.sysid = sysid
+        self.compid = compid
+        self.codec = Codec(sysid, compid)
+        self._telemetry = telemetry
+        self._sink = frame_sink
+        self._queue: list[MAVLinkMessage] = []
+        self._sim_us = 0
+        self.scheduler = TelemetryScheduler()
+        self.params = ParamProtocol(params, self.statustext)
+        self.missions = MissionTransfer(
+            missions, validate_item, validate_plan, self.send, self.statustext
+        )
+        self._statustext_id = 0
+        self.dropped = 0
+
+    def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
+        """Route every raw frame in and out to ``sink`` (the runner's .tlog)."""
+        self._sink = sink
+
+    # ---- counters ------------------------------------------------------------------------
+
+    @property
+    def bad_frames(self) -> int:
+        return self.codec.bad_frames
+
+    @property
+    def unknown_frames(self) -> int:
+        return self.codec.unknown_frames
+
+    @property
+    def frames_in(self) -> int:
+        return self.codec.frames_in
+
+    @property
+    def frames_out(self) -> int:
+        return self.codec.frames_out
+
+    # ---- input ---------------------------------------------------------------------------
+
+    def receive(self, data: bytes, sim_us: int, wall_us: int) -> list[Event]:
+        """Handle one datagram; never raises on peer input."""
+        self._sim_us = sim_us
+        events: list[Event] = []
+        for msg in self.codec.feed(data):
+            if self._sink is not None:
+                self._sink(bytes(msg.get_msgbuf()))
+            if not self._for_us(msg):
+                self.dropped += 1
+                continue
+            events.extend(self._dispatch(msg, sim_us, wall_us))
+        return events
+
+    def _for_us(self, msg: MAVLinkMessage) -> bool:
+        if msg.get_srcSystem() == self.sysid and msg.get_srcComponent() == self.compid:
+            return False  # our own frame looped back
+        ts = getattr(msg, "target_system", None)
+        if ts is None:
+            ts = getattr(msg, "target", 0)  # MANUAL_CONTROL
+        if ts not in (0, self.sysid):
+            return False
+        tc = getattr(msg, "target_component", 0)
+        return tc in (0, self.compid)
+
+    def _dispatch(self, msg: MAVLinkMessage, sim_us: int, wall_us: int) -> list[Event]:
+        t = msg.get_type()
+        peer = (msg.get_srcSystem(), msg.get_srcComponent())
+        if t == "HEARTBEAT":
+            return [PeerHeartbeat(peer[0], peer[1], msg.type)]
+        if t in _VEHICLE_TYPES:
+            return [VehicleMessage(msg)]
+        if t in _MISSION_TYPES:
+            return self.missions.handle(msg, peer, wall_us)
+        if t in _PARAM_TYPES:
+            return self.params.handle(msg)
+        if t == "COMMAND_LONG":
+            p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6)
+            req = CommandRequest(
+                msg.command, (*p, msg.param7), False, 0, peer[0], peer[1], msg.confirmation
+            )
+            return self._command(req, sim_us)
+        if t == "COMMAND_INT":
+            params = (msg.param1, msg.param2, msg.param3, msg.param4, float(msg.x))
+            req = CommandRequest(
+                msg.command, (*params, float(msg.y), msg.z), True, msg.frame, *peer, 0
+            )
+            return self._command(req, sim_us)
+        if t == "PING":
+            if msg.target_system == 0:  # a request, not an answer to one of ours
+                self.send(mavlink2.MAVLink_ping_message(msg.time_usec, msg.seq, *peer))
+        elif t == "TIMESYNC" and msg.tc1 == 0:
+            self.send(mavlink2.MAVLink_timesync_message(sim_us * 1000, msg.ts1))
+        return []
+
+    # ---- commands the link answers itself ------------------------------------------------
+
+    def _command(self, req: CommandRequest, sim_us: int) -> list[Event]:
+        cmd = req.command
+        p = req.params
+        if cmd == CMD_SET_MESSAGE_INTERVAL:
+            msg_id = _as_int(p[0])
+            result = mavlink2.MAV_RESULT_DENIED
+            if msg_id is not None and math.isfinite(p[1]):
+                result = self.scheduler.set_interval(msg_id, p[1])
+            self.ack_command(req, result)
+        elif cmd == CMD_GET_MESSAGE_INTERVAL:
+            msg_id = _as_int(p[0])
+            if msg_id is None:
+                self.ack_command(req, mavlink2.MAV_RESULT_DENIED)
+            else:
+                self.ack_command(req, mavlink2.MAV_RESULT_ACCEPTED)
+                self.send(self._interval_message(msg_id))
+        elif cmd == CMD_REQUEST_MESSAGE:
+            msg_id = _as_int(p[0])
+            if msg_id == mavlink2.MAVLINK_MSG_ID_MESSAGE_INTERVAL:
+                asked = _as_int(p[1])
+                reply = self._interval_message(asked) if asked is not None else None
+            else:
+                reply = self._build(msg_id, sim_us) if msg_id is not None else None
+            self._ack_then(req, reply, msg_id)
+        elif cmd == CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            msg_id = mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+            self._ack_then(req, self._build(msg_id, sim_us), msg_id)
+        elif cmd == CMD_GET_HOME_POSITION:
+            msg_id = mavlink2.MAVLINK_MSG_ID_HOME_POSITION
+            self._ack_then(req, self._build(msg_id, sim_us), msg_id)
+        else:
+            return [req]
+        return []
+
+    def _build(self, msg_id: int, sim_us: int) -> MAVLinkMessage | None:
+        if msg_id not in mavlink2.mavlink_map:
+            return None
+        return self._telemetry.build(msg_id, sim_us)
+
+    def _ack_then(
+        self, req: CommandRequest, reply: MAVLinkMessage | None, msg_id: int | None
+    ) -> None:
+        if reply is None:
+            known = msg_id is not None and msg_id in mavlink2.mavlink_map
+            self.ack_command(
+                req, mavlink2.MAV_RESULT_DENIED if known else mavlink2.MAV_RESULT_UNSUPPORTED
+            )
+            return
+        self.ack_command(req, mavlink2.MAV_RESULT_ACCEPTED)
+        self.send(reply)
+
+    def _interval_message(self, msg_id: int) -> MAVLinkMessage:
+        iv = self.scheduler.interval_us(msg_id) if msg_id in mavlink2.mavlink_map else 0
+        return mavlink2.MAVLink_message_interval_message(msg_id & 0xFFFF, iv)
+
+    # ---- output --------------------------------------------------------------------------
+
+    def send(self, msg: MAVLinkMessage) -> None:
+        """Queue any message (e.g. MISSION_ITEM_REACHED) for the next ``outgoing``."""
+        self._queue.append(msg)
+
+    def statustext(self, severity: int, text: str) -> None:
+        """Queue STATUSTEXT, split into 50-char chunks with a shared id when longer."""
+        raw = text.encode("ascii", errors="replace")
+        if len(raw) <= STATUSTEXT_LEN:
+            self.send(mavlink2.MAVLink_statustext_message(severity, raw, 0, 0))
+            return
+        self._statustext_id = self._statustext_id % 0xFFFF + 1
+        chunks = [raw[i : i + STATUSTEXT_LEN] for i in range(0, len(raw), STATUSTEXT_LEN)]
+        if len(chunks[-1]) == STATUSTEXT_LEN:
+            chunks.append(b"")  # a chunk shorter than 50 marks the end
+        for seq, chunk in enumerate(chunks):
+            self.send(
+                mavlink2.MAVLink_statustext_message(severity, chunk, self._statustext_id, seq)
+            )
+
+    def ack_command(
+        self, req: CommandRequest, result: int, progress: int = 0, result_param2: int = 0
+    ) -> None:
+        """COMMAND_ACK to whoever sent ``req``."""
+        self.send(
+            mavlink2.MAVLink_command_ack_message(
+                req.command, result, progress, result_param2, req.source_system,
+                req.source_component,
+            )
+        )  # fmt: skip
+
+    def outgoing(self, sim_us: int, wall_us: int) -> list[bytes]:
+        """Frames due now, in order: replies, parameter values, telemetry."""
+        self._sim_us = sim_us
+        self.missions.poll(wall_us)
+        msgs = self._queue
+        self._queue = []
+        msgs.extend(self.params.due())
+        build = self._telemetry.build
+        for msg_id in self.scheduler.due(sim_us):
+            m = build(msg_id, sim_us)
+            if m is not None:
+                msgs.append(m)
+        enc = self.codec.encode
+        frames = [enc(m) for m in msgs]
+        if self._sink is not None:
+            for f in frames:
+                self._sink(f)
+        return frames
+
+    def next_timer_us(self, sim_us: int) -> int:
+        """Sim time at which ``outgoing`` next has something to send."""
+        if self._queue or self.params.pending:
+            return sim_us
+        return self.scheduler.next_due_us(sim_us)
+
+    def next_wall_timer_us(self) -> int | None:
+        """Wall time of the next protocol retry (mission transfer), None when idle."""
+        return self.missions.next_timer_us()
