@@ -67,9 +67,15 @@ def rotate_body_to_earth(q: Sequence[float], v: Sequence[float]) -> Vec3:
     w, x, y, z = q[0], q[1], q[2], q[3]
     vx, vy, vz = v[0], v[1], v[2]
     return (
-        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y - w * z) * vy + 2.0 * (x * z + w * y) * vz,
-        2.0 * (x * y + w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z - w * x) * vz,
-        2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz,
+        (1.0 - 2.0 * (y * y + z * z)) * vx
+        + 2.0 * (x * y - w * z) * vy
+        + 2.0 * (x * z + w * y) * vz,
+        2.0 * (x * y + w * z) * vx
+        + (1.0 - 2.0 * (x * x + z * z)) * vy
+        + 2.0 * (y * z - w * x) * vz,
+        2.0 * (x * z - w * y) * vx
+        + 2.0 * (y * z + w * x) * vy
+        + (1.0 - 2.0 * (x * x + y * y)) * vz,
     )
 
 
@@ -78,7 +84,13 @@ def rotate_earth_to_body(q: Sequence[float], v: Sequence[float]) -> Vec3:
     w, x, y, z = q[0], q[1], q[2], q[3]
     vx, vy, vz = v[0], v[1], v[2]
     return (
-        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y + w * z) * vy + 2.0 * (x * z - w * y) * vz,
-        2.0 * (x * y - w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z + w * x) * vz,
-        2.0 * (x * z + w * y) * vx + 2.0 * (y * z - w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz,
+        (1.0 - 2.0 * (y * y + z * z)) * vx
+        + 2.0 * (x * y + w * z) * vy
+        + 2.0 * (x * z - w * y) * vz,
+        2.0 * (x * y - w * z) * vx
+        + (1.0 - 2.0 * (x * x + z * z)) * vy
+        + 2.0 * (y * z + w * x) * vz,
+        2.0 * (x * z + w * y) * vx
+        + 2.0 * (y * z - w * x) * vy
+        + (1.0 - 2.0 * (x * x + y * y)) * vz,
     )

@@ -88,8 +88,7 @@ def motor_time_constant_s(p: VehicleParams, rotor_rad_s: float) -> float:
 
     d(O')/dO = -(Kt Kv / (R J_P) + 2 kQ O0 / J_P), so tau = J_P / (Kt Kv / R + 2 kQ O0)."""
     return p.rotor_inertia_kg_m2 / (
-        p.motor_kt_nm_a * p.motor_kv_v_s / p.motor_resistance_ohm
-        + 2.0 * p.kq_nm_s2 * rotor_rad_s
+        p.motor_kt_nm_a * p.motor_kv_v_s / p.motor_resistance_ohm + 2.0 * p.kq_nm_s2 * rotor_rad_s
     )
 
 

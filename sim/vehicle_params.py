@@ -3,9 +3,9 @@
 The defaults describe a Typhoon H480 / F550-class hexacopter. Mass, inertia, arm length and
 the propeller thrust coefficient come from PX4's Gazebo model ``typhoon_h480.sdf``
 (PX4-SITL_gazebo-classic, ``models/typhoon_h480``). The DC-motor constants are not published
-for that airframe; they are *derived* (see the motor design note above ``VehicleParams``) so that the thesis motor
-model (eq. 2.33–2.35) gives a thrust-to-weight ratio of 2 at full duty on a full battery and
-a motor time constant of about 0.02 s.
+for that airframe; they are *derived* (the design note above ``VehicleParams``) so that the
+thesis motor model (eq. 2.33–2.35) gives a thrust-to-weight ratio of 2 at full duty on a
+full battery and a motor time constant of about 0.02 s.
 """
 
 from __future__ import annotations
@@ -22,6 +22,35 @@ GRAVITY_M_S2 = 9.80665
 
 class VehicleParamsError(ValueError):
     """A vehicle parameter file or value that is refused; the message names the field."""
+
+
+def _number(name: str, value: object, is_int: bool) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise VehicleParamsError(f"{name}: expected a number, got {value!r}")
+    if is_int:
+        if not isinstance(value, int):
+            raise VehicleParamsError(f"{name}: expected an integer, got {value!r}")
+        return value
+    return float(value)
+
+
+def _check_positive(name: str, value: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise VehicleParamsError(f"{name}: expected a number, got {value!r}")
+    if not (math.isfinite(value) and value > 0.0):
+        raise VehicleParamsError(f"{name}: must be finite and > 0, got {value!r}")
+
+
+def _check_non_negative(name: str, value: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise VehicleParamsError(f"{name}: expected a number, got {value!r}")
+    if not (math.isfinite(value) and value >= 0.0):
+        raise VehicleParamsError(f"{name}: must be finite and >= 0, got {value!r}")
+
+
+def _check_int_positive(name: str, value: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise VehicleParamsError(f"{name}: must be an integer >= 1, got {value!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,7 +144,7 @@ class VehicleParams:
     """Rotor speed at duty 1 on a full battery with all six motors at full duty (the
     mixer's normalisation; ~sqrt(2) x hover speed, T/W = 2). The plant does not clamp to
     it: the motor model itself sets the top speed."""
-    battery: BatteryParams = BatteryParams()  # noqa: RUF009 - frozen, so sharing is safe
+    battery: BatteryParams = BatteryParams()  # frozen, so one shared default is safe
 
     def __post_init__(self) -> None:
         for name in (
@@ -161,7 +190,9 @@ def load_vehicle_params(path: Path) -> VehicleParams:
     return params_from_mapping(data)
 
 
-def params_from_mapping(data: dict[str, Any], base: VehicleParams = DEFAULT_VEHICLE) -> VehicleParams:
+def params_from_mapping(
+    data: dict[str, Any], base: VehicleParams = DEFAULT_VEHICLE
+) -> VehicleParams:
     """Apply a mapping of overrides (as read from TOML) to ``base``; see
     :func:`load_vehicle_params`."""
     vehicle_fields = {f.name: f for f in fields(VehicleParams)}
@@ -183,32 +214,3 @@ def params_from_mapping(data: dict[str, Any], base: VehicleParams = DEFAULT_VEHI
             raise VehicleParamsError(f"unknown vehicle parameter {key}")
     battery = replace(base.battery, **battery_overrides)
     return replace(base, battery=battery, **overrides)
-
-
-def _number(name: str, value: object, is_int: bool) -> float | int:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise VehicleParamsError(f"{name}: expected a number, got {value!r}")
-    if is_int:
-        if not isinstance(value, int):
-            raise VehicleParamsError(f"{name}: expected an integer, got {value!r}")
-        return value
-    return float(value)
-
-
-def _check_positive(name: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise VehicleParamsError(f"{name}: expected a number, got {value!r}")
-    if not (math.isfinite(value) and value > 0.0):
-        raise VehicleParamsError(f"{name}: must be finite and > 0, got {value!r}")
-
-
-def _check_non_negative(name: str, value: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise VehicleParamsError(f"{name}: expected a number, got {value!r}")
-    if not (math.isfinite(value) and value >= 0.0):
-        raise VehicleParamsError(f"{name}: must be finite and >= 0, got {value!r}")
-
-
-def _check_int_positive(name: str, value: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise VehicleParamsError(f"{name}: must be an integer >= 1, got {value!r}")
