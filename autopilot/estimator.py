@@ -10,24 +10,13 @@ truth in as plain tuples; nothing here touches the plant object.
 
 from __future__ import annotations
 
-import math
-
 from autopilot.estimate import Estimate
+from sim.rotation import euler_from_quat
 from sim.sensors import GnssFix, ImuSample
 
 # A converged EKF position error tracks the GNSS error with a long time constant;
 # 30 % of eph with a 5 s correlation time is what PX4 SITL logs show for a u-blox-like fix.
 _POS_ERR_FRACTION = 0.3
-
-
-def euler_from_quat(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
-    """ZYX Tait-Bryan angles (roll, pitch, yaw) of a body->earth quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = 2.0 * (w * y - z * x)
-    pitch = math.asin(max(-1.0, min(1.0, s)))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class TruthAnchoredEstimator:

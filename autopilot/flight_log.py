@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from autopilot.estimator import euler_from_quat
+from sim.rotation import euler_from_quat
 
 if TYPE_CHECKING:
     from autopilot.vehicle import Vehicle

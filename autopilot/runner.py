@@ -79,6 +79,8 @@ class Runner:
         self.options = options
         self.links: list[UdpLink] = []
         self._stop_reason: str | None = None
+        self._arm_mark: tuple[int, float] | None = None  # (sim_us, wall_s) at first arming
+        self._flight: tuple[float, float] | None = None  # (sim_s, wall_s) arm -> disarm
         self._epoch_unix_us = time.time_ns() // 1000
         self.tlog: TlogWriter | None = None
         if options.log_dir is not None:
@@ -115,9 +117,21 @@ class Runner:
                 v.receive(i, inbox.popleft(), wall)
             link.send(v.outgoing(i, wall))
 
+    def _mark_flight(self) -> None:
+        """Time the flight segment (first arm to the disarm after it) for benchmarks."""
+        v = self.vehicle
+        armed = v.commander.armed
+        if self._arm_mark is None:
+            if armed:
+                self._arm_mark = (v.now_us, time.monotonic())
+        elif self._flight is None and not armed:
+            sim0, wall0 = self._arm_mark
+            self._flight = ((v.now_us - sim0) / US_PER_S, time.monotonic() - wall0)
+
     def _ended(self) -> str | None:
         o = self.options
         v = self.vehicle
+        self._mark_flight()
         if self._stop_reason is not None:
             return self._stop_reason
         if o.exit_after_s is not None and v.now_us >= o.exit_after_s * US_PER_S:
@@ -171,7 +185,7 @@ class Runner:
         v = self.vehicle
         now = v.now_us
         for i, link in enumerate(self.links):
-            if v.links[i].next_timer_us() <= now:
+            if v.links[i].next_timer_us(now) <= now:
                 link.send(v.outgoing(i, _wall_us()))
 
     def _finish(self, reason: str, wall_s: float) -> RunResult:
@@ -189,6 +203,13 @@ class Runner:
                 f"{wall_s:.1f} s wall ({result.realtime_factor:.1f}x)",
                 flush=True,
             )
+            if self._flight is not None:
+                fs, fw = self._flight
+                print(
+                    f"hexsitl: flight: {fs:.3f} s sim in {fw:.3f} s wall "
+                    f"({fs / fw if fw > 0 else float('inf'):.1f}x)",
+                    flush=True,
+                )
         return result
 
 

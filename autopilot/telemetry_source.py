@@ -146,7 +146,7 @@ class VehicleTelemetry:
             healthy |= SENSOR_AHRS
         if self.battery_remaining_frac() > self.v.params.get("BAT_CRIT_THR"):
             healthy |= SENSOR_BATTERY
-        if c.armed or c.prearm_ok(est):
+        if c.armed or c.arming_refusal(est, self.v.now_us) is None:
             healthy |= SENSOR_PREARM
         return present, enabled, healthy
 

@@ -32,7 +32,7 @@ from autopilot.mavlink.events import (
     ParamChanged,
     VehicleMessage,
 )
-from autopilot.mavlink.mission_transfer import MissionStore
+from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mission_item import MISSION_TYPE_MISSION
 from autopilot.mission_validation import validate_item, validate_plan
 from autopilot.params import ParamStore, default_store
@@ -48,6 +48,8 @@ SLOW_SENSOR_RATE_HZ = 50
 FAST_DT_US = US_PER_S // FAST_RATE_HZ
 
 MAV_COMP_ID_AUTOPILOT1 = 1
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_DO_SET_MODE = 176
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -61,6 +63,7 @@ class VehicleConfig:
     sensors: SensorParams = field(default_factory=SensorParams)
     seed: int = 0
     links: int = 2
+    auto_start: bool = False  # arm and start the stored mission once arming checks pass
 
     @property
     def sysid(self) -> int:
@@ -117,6 +120,7 @@ class Vehicle:
         self.setpoint = self.commander.update(self.estimate, 0, 0.0)
         self.log = FlightLog()
         self.ever_airborne = False
+        self._auto_start_pending = config.auto_start
         self.params.on_change(self._on_param_change)
 
     # ----------------------------------------------------------------- time
@@ -166,8 +170,26 @@ class Vehicle:
         self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
         if not self.plant.on_ground:
             self.ever_airborne = True
+        if self._auto_start_pending:
+            self._try_auto_start(est, now)
         self._flush_commander_outbox()
         self.log.append(now, self)
+
+    def _try_auto_start(self, est: Estimate, now: int) -> None:
+        """Headless runs: arm and switch to AUTO.MISSION as a ground station would."""
+        if self.commander.arming_refusal(est, now) is not None:
+            return
+        self._auto_start_pending = False
+        nan = math.nan
+        for cmd, p in (
+            (MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0.0, nan, nan, nan, nan, nan)),
+            (MAV_CMD_DO_SET_MODE, (1.0, 4.0, 4.0, nan, nan, nan, nan)),
+        ):
+            req = CommandRequest(cmd, p, False, 0, self.config.sysid, MAV_COMP_ID_AUTOPILOT1, 0)
+            out = self.commander.handle_command(req, est, now)
+            if out.text:
+                self.broadcast_statustext(out.severity, out.text)
+        self._flush_commander_outbox()
 
     def run_for(self, seconds: float) -> None:
         """Advance ``seconds`` of sim time (headless helper for tests and benchmarks)."""
@@ -179,7 +201,7 @@ class Vehicle:
     def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
         """Route every raw frame in and out of every link to ``sink`` (the .tlog)."""
         for link in self.links:
-            link.frame_sink = sink
+            link.set_frame_sink(sink)
 
     def receive(self, link_index: int, data: bytes, wall_us: int) -> None:
         """Feed one datagram from a link and act on what it asked for."""
