@@ -155,18 +155,14 @@ class Vehicle:
             self.mag = self.sensors.mag(s, now)
         if self._outer.due(now):
             self._outer_loop(est, now)
-        if self.commander.armed:
-            self.duty = self.cascade.update_inner(
-                est, s.battery_voltage_v, FAST_DT_US / US_PER_S
-            )
-        else:
-            self.duty = NO_DUTY
+        self.duty = self.cascade.update_inner(est, s.battery_voltage_v, FAST_DT_US / US_PER_S)
 
     def _outer_loop(self, est: Estimate, now: int) -> None:
         was_armed = self.commander.armed
         self.setpoint = self.commander.update(est, now, self.cascade.thrust_target)
         if self.commander.armed and not was_armed:
             self.cascade.reset()
+        self.cascade.armed = self.commander.armed
         self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
         if not self.plant.on_ground:
             self.ever_airborne = True

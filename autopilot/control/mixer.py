@@ -21,24 +21,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
+
+from sim.vehicle_params import VehicleParams
 
 Duties6 = tuple[float, float, float, float, float, float]
 _SQRT3_2 = math.sqrt(3.0) / 2.0
 N_ROTORS = 6
 ALL_MASKS = 1 << N_ROTORS
-
-
-class _VehicleLike(Protocol):
-    arm_length_m: float
-    kt_n_s2: float
-    kq_nm_s2: float
-    motor_resistance_ohm: float
-    motor_kv_v_s: float
-    motor_kt_nm_a: float
-    max_rotor_rad_s: float
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,9 +76,8 @@ class MixerGeometry:
         )
 
     @classmethod
-    def from_vehicle(cls, p: _VehicleLike) -> MixerGeometry:
-        battery = getattr(p, "battery", None)
-        v_nom = _nominal_voltage(battery)
+    def from_vehicle(cls, p: VehicleParams) -> MixerGeometry:
+        v_nom = p.battery.full_v
         return cls.hexacopter(
             arm_length_m=p.arm_length_m,
             kt_n_s2=p.kt_n_s2,
@@ -154,11 +144,6 @@ class MixerGeometry:
         return (a * omega_rad_s * omega_rad_s + self.motor_kv_v_s * omega_rad_s) / battery_voltage_v
 
 
-def _nominal_voltage(battery: object) -> float:
-    v = getattr(battery, "full_v", None)
-    return float(v) if isinstance(v, int | float) and v > 0.0 else 16.8
-
-
 _Row = tuple[float, float, float, float]
 
 
@@ -188,13 +173,14 @@ class Mixer:
     """Allocates wanted thrust and moments to six duty cycles.
 
     After each call, ``rp_scale`` (1: roll/pitch delivered in full), ``yaw_scale`` and
-    ``thrust_shift`` (collective change in normalised per-rotor units) tell the rate loop
-    whether to hold its integrators.
+    ``thrust_shift`` (collective change, N) tell the rate loop whether to hold its
+    integrators.
     """
 
     __slots__ = (
         "_a_motor",
         "_cache",
+        "_flat",
         "_kv",
         "_wmax2",
         "geometry",
@@ -209,6 +195,7 @@ class Mixer:
         self._kv = geometry.motor_kv_v_s
         self._wmax2 = geometry.max_rotor_rad_s**2
         self._cache: dict[int, tuple[tuple[_Row, ...], _Row]] = {}
+        self._flat: dict[int, tuple[float, ...]] = {}
         self.rp_scale = 1.0
         self.yaw_scale = 1.0
         self.thrust_shift = 0.0
@@ -219,6 +206,14 @@ class Mixer:
         if r is None:
             r = _allocation_rows(self.geometry, mask & (ALL_MASKS - 1))
             self._cache[mask] = r
+            rows, y0 = r
+            self._flat[mask] = (
+                tuple(a[0] for a in rows)
+                + tuple(a[1] for a in rows)
+                + tuple(a[2] for a in rows)
+                + tuple(a[3] for a in rows)
+                + y0[:3]
+            )
         return r
 
     def omega_avail_sq(self, battery_voltage_v: float) -> float:
@@ -228,50 +223,89 @@ class Mixer:
         return w2 if w2 < self._wmax2 else self._wmax2
 
     def allocate(
-        self, thrust_n: float, mp_nm: float, mq_nm: float, mr_nm: float, omega_avail_sq: float,
+        self,
+        thrust_n: float,
+        mp_nm: float,
+        mq_nm: float,
+        mr_nm: float,
+        omega_avail_sq: float,
         failed_mask: int = 0,
-    ) -> list[float]:
+    ) -> tuple[float, ...]:
         """Normalised u_i = Ω_i²/Ω_avail² in [0, 1] for the wanted thrust and moments."""
-        rows, y0 = self._cache.get(failed_mask) or self._rows(failed_mask)
+        flat = self._flat.get(failed_mask)
+        if flat is None:
+            self._rows(failed_mask)
+            flat = self._flat[failed_mask]
         s = 1.0 / omega_avail_sq
         t = thrust_n * s
         p = mp_nm * s
         q = mq_nm * s
-        x = [a[0] * t + a[1] * p + a[2] * q for a in rows]
+        (t0, t1, t2, t3, t4, t5, p0, p1, p2, p3, p4, p5,
+         q0, q1, q2, q3, q4, q5, y0, y1, y2, y3, y4, y5, yt, yp, yq) = flat  # fmt: skip
+        x0 = t0 * t + p0 * p + q0 * q
+        x1 = t1 * t + p1 * p + q1 * q
+        x2 = t2 * t + p2 * p + q2 * q
+        x3 = t3 * t + p3 * p + q3 * q
+        x4 = t4 * t + p4 * p + q4 * q
+        x5 = t5 * t + p5 * p + q5 * q
+        r = mr_nm * s - (yt * t + yp * p + yq * q)
         self.rp_scale = 1.0
         self.thrust_shift = 0.0
-        if min(x) < 0.0 or max(x) > 1.0:
-            self._desaturate(x, rows, t, p, q)
+        if (
+            0.0 <= x0 <= 1.0
+            and 0.0 <= x1 <= 1.0
+            and 0.0 <= x2 <= 1.0
+            and 0.0 <= x3 <= 1.0
+            and 0.0 <= x4 <= 1.0
+            and 0.0 <= x5 <= 1.0
+        ):
+            z0 = x0 + y0 * r
+            z1 = x1 + y1 * r
+            z2 = x2 + y2 * r
+            z3 = x3 + y3 * r
+            z4 = x4 + y4 * r
+            z5 = x5 + y5 * r
+            if (
+                0.0 <= z0 <= 1.0
+                and 0.0 <= z1 <= 1.0
+                and 0.0 <= z2 <= 1.0
+                and 0.0 <= z3 <= 1.0
+                and 0.0 <= z4 <= 1.0
+                and 0.0 <= z5 <= 1.0
+            ):
+                self.yaw_scale = 1.0
+                return (z0, z1, z2, z3, z4, z5)
+            x = [x0, x1, x2, x3, x4, x5]
+        else:
+            x = [x0, x1, x2, x3, x4, x5]
+            rows = self._rows(failed_mask)[0]
+            shift = self._desaturate(x, rows, t, p, q)
+            self.thrust_shift = shift * omega_avail_sq
             # yaw left over after what the (shifted, scaled) thrust/roll/pitch part makes
-            r = mr_nm * s - (
-                y0[0] * (t + self.thrust_shift) + self.rp_scale * (y0[1] * p + y0[2] * q)
-            )
-        else:
-            r = mr_nm * s - (y0[0] * t + y0[1] * p + y0[2] * q)
-        z = [xi + a[3] * r for xi, a in zip(x, rows, strict=True)]
-        if min(z) < 0.0 or max(z) > 1.0:
-            beta = 1.0
-            for xi, a in zip(x, rows, strict=True):
-                yi = a[3] * r
-                if yi > 0.0:
-                    room = (1.0 - xi) / yi
-                elif yi < 0.0:
-                    room = -xi / yi
-                else:
-                    continue
-                if room < beta:
-                    beta = room
-            if beta < 0.0:
-                beta = 0.0
-            self.yaw_scale = beta
-            z = [min(1.0, max(0.0, xi + beta * a[3] * r)) for xi, a in zip(x, rows, strict=True)]
-        else:
-            self.yaw_scale = 1.0
-        return z
+            r = mr_nm * s - (yt * (t + shift) + self.rp_scale * (yp * p + yq * q))
+        return self._fit_yaw(x, (y0, y1, y2, y3, y4, y5), r)
+
+    def _fit_yaw(self, x: list[float], ay: tuple[float, ...], r: float) -> tuple[float, ...]:
+        """Add as much of the yaw column as fits in [0, 1] (yaw is the first to give way)."""
+        beta = 1.0
+        for xi, a in zip(x, ay, strict=True):
+            yi = a * r
+            if yi > 0.0:
+                room = (1.0 - xi) / yi
+            elif yi < 0.0:
+                room = -xi / yi
+            else:
+                continue
+            if room < beta:
+                beta = room
+        if beta < 0.0:
+            beta = 0.0
+        self.yaw_scale = beta
+        return tuple(min(1.0, max(0.0, xi + beta * a * r)) for xi, a in zip(x, ay, strict=True))
 
     def _desaturate(
         self, x: list[float], rows: tuple[_Row, ...], t: float, p: float, q: float
-    ) -> None:
+    ) -> float:
         """Bring thrust + roll/pitch into [0, 1]: shift collective, else scale roll/pitch.
 
         Shifting along the thrust column t̂ changes only Fw. It is feasible iff some s has
@@ -282,7 +316,7 @@ class Mixer:
         if not live:
             for i in range(N_ROTORS):
                 x[i] = 0.0
-            return
+            return 0.0
         rp = [rows[i][1] * p + rows[i][2] * q for i in range(N_ROTORS)]
         s_low, s_high = _shift_bounds(x, rows, live)
         if s_low > s_high:
@@ -303,10 +337,10 @@ class Mixer:
             shift = 0.0 if s_low <= 0.0 <= s_high else (s_low if s_low > 0.0 else s_high)
         else:  # only by rounding, after scaling
             shift = 0.5 * (s_low + s_high)
-        self.thrust_shift = shift
         for i in range(N_ROTORS):
             v = x[i] + shift * rows[i][0]
             x[i] = 0.0 if v < 0.0 else (1.0 if v > 1.0 else v)
+        return shift
 
     def mix(
         self,
@@ -328,18 +362,23 @@ class Mixer:
         if w2 > self._wmax2:
             w2 = self._wmax2
             w = self.geometry.max_rotor_rad_s
-        u = self.allocate(thrust_n, mp_nm, mq_nm, mr_nm, w2, failed_mask)
+        u0, u1, u2, u3, u4, u5 = self.allocate(thrust_n, mp_nm, mq_nm, mr_nm, w2, failed_mask)
         c1 = a * w2 / v
         c2 = kv * w / v
         sq = math.sqrt
-        d0, d1, d2, d3, d4, d5 = (c1 * ui + c2 * sq(ui) for ui in u)
+        d0 = c1 * u0 + c2 * sq(u0)
+        d1 = c1 * u1 + c2 * sq(u1)
+        d2 = c1 * u2 + c2 * sq(u2)
+        d3 = c1 * u3 + c2 * sq(u3)
+        d4 = c1 * u4 + c2 * sq(u4)
+        d5 = c1 * u5 + c2 * sq(u5)
         return (
-            min(d0, 1.0),
-            min(d1, 1.0),
-            min(d2, 1.0),
-            min(d3, 1.0),
-            min(d4, 1.0),
-            min(d5, 1.0),
+            d0 if d0 < 1.0 else 1.0,
+            d1 if d1 < 1.0 else 1.0,
+            d2 if d2 < 1.0 else 1.0,
+            d3 if d3 < 1.0 else 1.0,
+            d4 if d4 < 1.0 else 1.0,
+            d5 if d5 < 1.0 else 1.0,
         )
 
 

@@ -70,8 +70,16 @@ class PID:
         self._d_filt = 0.0
         self._have_prev = False
 
-    def update(self, error: float, measurement: float, dt_s: float, limit_dir: float = 0.0) -> float:
-        """One step. ``limit_dir`` > 0 (< 0): downstream saturated high (low) last time.
+    def update(
+        self,
+        error: float,
+        measurement: float,
+        dt_s: float,
+        limit_dir: float = 0.0,
+        hold: bool = False,
+    ) -> float:
+        """One step. ``limit_dir`` > 0 (< 0): downstream saturated high (low) last time;
+        ``hold``: do not integrate at all this step (e.g. during a limited manoeuvre).
 
         Output = KP e + I − KD d(measurement)/dt, with I += KI e dt only when that does not
         push further into a saturation (conditional integration) and |I| ≤ integral_limit.
@@ -94,7 +102,7 @@ class PID:
 
         p_term = self.kp * error
         integral = self.integral
-        if self.ki != 0.0 and not (limit_dir * error > 0.0):
+        if self.ki != 0.0 and not hold and not (limit_dir * error > 0.0):
             cand = integral + self.ki * error * dt_s
             lim = self.integral_limit
             if cand > lim:

@@ -1,0 +1,247 @@
+"""Position and velocity loops: setpoint -> velocity -> acceleration -> thrust vector ->
+attitude target + collective thrust (thesis eq. 3.2–3.15, in PX4's thrust-vector form).
+
+* position -> velocity: P on the position error plus the setpoint's velocity feedforward;
+  an axis with a NaN position is velocity-controlled (NaN velocity too: hold still);
+  horizontal speed ≤ min(MPC_XY_VEL_MAX, setpoint max_speed), climb/descent clamped.
+* velocity -> acceleration: PID per axis (derivative on the measured velocity) plus the
+  acceleration feedforward and the drag of the configured airframe at the wanted velocity;
+  the horizontal manoeuvre part (all but the integrator's trim against wind) is limited to
+  |a| ≤ MPC_ACC_HOR_MAX.
+* acceleration -> thrust: normalised thrust vector t = (a − g e_z)·THR_HOVER/g. The vertical
+  part is clamped to [THR_MIN, THR_MAX] first; the horizontal part then gets what is left
+  within the tilt limit MPC_TILTMAX_AIR (|t_xy| ≤ t_up tan θmax) and within THR_MAX, so a
+  tilt-limited vehicle keeps its altitude rather than its lateral acceleration.
+* thrust vector + heading -> attitude quaternion (body z opposite the thrust).
+
+Integrators stop on an axis while the limiters above cut that axis in the direction the
+error pushes (conditional integration), and while the velocity error exceeds MPC_VEL_I_ZONE
+(integrator separation: steps are flown by P/D, trims are learnt near the setpoint).
+"""
+
+from __future__ import annotations
+
+import math
+
+from autopilot.control.gains import Gains
+from autopilot.control.pid import PID
+from autopilot.setpoint import Setpoint
+
+GRAVITY_M_S2 = 9.80665
+Quat = tuple[float, float, float, float]
+Vec3 = tuple[float, float, float]
+_TWO_PI = 2.0 * math.pi
+
+
+def wrap_pi(a: float) -> float:
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+def quat_from_body_z_yaw(zx: float, zy: float, zz: float, yaw_rad: float) -> Quat:
+    """Body->earth quaternion whose body z axis is the unit vector (zx, zy, zz) (zz > 0) and
+    whose body x axis points along the heading ``yaw_rad`` projected on the tilted plane."""
+    ycx = -math.sin(yaw_rad)
+    ycy = math.cos(yaw_rad)
+    # x_B = y_C × z_B, normalised (non-zero since zz > 0)
+    xx = ycy * zz
+    xy = -ycx * zz
+    xz = ycx * zy - ycy * zx
+    n = 1.0 / math.sqrt(xx * xx + xy * xy + xz * xz)
+    xx *= n
+    xy *= n
+    xz *= n
+    # y_B = z_B × x_B
+    yx = zy * xz - zz * xy
+    yy = zz * xx - zx * xz
+    yz = zx * xy - zy * xx
+    # rotation matrix with columns x_B, y_B, z_B -> quaternion (Shepperd's branches)
+    tr = xx + yy + zz
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        return (0.25 * s, (yz - zy) / s, (zx - xz) / s, (xy - yx) / s)
+    if xx > yy and xx > zz:
+        s = 2.0 * math.sqrt(1.0 + xx - yy - zz)
+        return ((yz - zy) / s, 0.25 * s, (yx + xy) / s, (zx + xz) / s)
+    if yy > zz:
+        s = 2.0 * math.sqrt(1.0 + yy - xx - zz)
+        return ((zx - xz) / s, (yx + xy) / s, 0.25 * s, (zy + yz) / s)
+    s = 2.0 * math.sqrt(1.0 + zz - xx - yy)
+    return ((xy - yx) / s, (zx + xz) / s, (zy + yz) / s, 0.25 * s)
+
+
+class PositionController:
+    """Outer loops. ``update`` fills ``quat_sp``, ``thrust`` (normalised collective),
+    ``thrust_ned`` (normalised vector), ``vel_sp``, ``acc_sp``, ``yaw_sp``, ``yaw_rate_ff``."""
+
+    def __init__(self, gains: Gains, drag_per_mass_1_s: float = 0.0) -> None:
+        self._g = gains
+        self._drag = drag_per_mass_1_s
+        self._pid_x = PID(0.0)
+        self._pid_y = PID(0.0)
+        self._pid_z = PID(0.0)
+        self.set_gains(gains)
+        self._lim_x = self._lim_y = self._lim_z = 0.0
+        self.yaw_sp = math.nan
+        self.yaw_rate_ff = 0.0
+        self.vel_sp: Vec3 = (0.0, 0.0, 0.0)
+        self.acc_sp: Vec3 = (0.0, 0.0, 0.0)
+        self.thrust_ned: Vec3 = (0.0, 0.0, -gains.thr_hover)
+        self.thrust = gains.thr_hover
+        self.quat_sp: Quat = (1.0, 0.0, 0.0, 0.0)
+
+    def set_gains(self, g: Gains) -> None:
+        self._g = g
+        for pid, kp, ki, kd in (
+            (self._pid_x, g.xy_vel_p, g.xy_vel_i, g.xy_vel_d),
+            (self._pid_y, g.xy_vel_p, g.xy_vel_i, g.xy_vel_d),
+            (self._pid_z, g.z_vel_p, g.z_vel_i, g.z_vel_d),
+        ):
+            pid.set_gains(kp, ki, kd)
+            pid.set_d_cutoff(g.veld_lp_hz)
+        # an integrator worth more than 1 g of acceleration is windup, never a trim
+        self._pid_x.integral_limit = self._pid_y.integral_limit = GRAVITY_M_S2
+        self._pid_z.integral_limit = GRAVITY_M_S2
+
+    def reset(self, yaw_rad: float = math.nan) -> None:
+        """Clear integrators and history; hold ``yaw_rad`` (NaN: the next measured yaw)."""
+        self._pid_x.reset()
+        self._pid_y.reset()
+        self._pid_z.reset()
+        self._lim_x = self._lim_y = self._lim_z = 0.0
+        self.yaw_sp = yaw_rad
+        self.yaw_rate_ff = 0.0
+
+    def update(self, pos: Vec3, vel: Vec3, yaw_rad: float, sp: Setpoint, dt_s: float) -> None:
+        g = self._g
+        # --- position -> velocity -------------------------------------------------------
+        px, py, pz = sp.pos_ned_m
+        fx, fy, fz = sp.vel_ned_m_s
+        vx = fx if fx == fx else 0.0
+        vy = fy if fy == fy else 0.0
+        vz = fz if fz == fz else 0.0
+        if px == px:
+            vx += g.xy_p * (px - pos[0])
+        if py == py:
+            vy += g.xy_p * (py - pos[1])
+        if pz == pz:
+            vz += g.z_p * (pz - pos[2])
+        vmax = g.xy_vel_max_m_s
+        ms = sp.max_speed_m_s
+        if ms == ms and 0.0 <= ms < vmax:
+            vmax = ms
+        v2 = vx * vx + vy * vy
+        if v2 > vmax * vmax:
+            k = vmax / math.sqrt(v2)
+            vx *= k
+            vy *= k
+        up = sp.max_climb_m_s
+        up = up if up == up else g.z_vel_max_up_m_s
+        dn = sp.max_descent_m_s
+        dn = dn if dn == dn else g.z_vel_max_dn_m_s
+        if vz < -up:
+            vz = -up
+        elif vz > dn:
+            vz = dn
+        self.vel_sp = (vx, vy, vz)
+
+        # --- velocity -> acceleration ---------------------------------------------------
+        ex = vx - vel[0]
+        ey = vy - vel[1]
+        ez = vz - vel[2]
+        # integrators learn trims (wind, hover thrust) from small errors only: a large
+        # error is a manoeuvre the P/D terms fly, and integrating it would overshoot
+        zone = g.vel_i_zone_m_s
+        hold_xy = ex * ex + ey * ey > zone * zone
+        ax = self._pid_x.update(ex, vel[0], dt_s, self._lim_x, hold_xy)
+        ay = self._pid_y.update(ey, vel[1], dt_s, self._lim_y, hold_xy)
+        az = self._pid_z.update(ez, vel[2], dt_s, self._lim_z, ez * ez > zone * zone)
+        # air friction of the configured airframe (thesis eq. 2.29, F = -aT V) at the wanted
+        # velocity: without it a curved path at speed lags by drag / (Kp Kv) metres
+        c = self._drag
+        ax += c * vx
+        ay += c * vy
+        az += c * vz
+        # acceleration feedforward; scaled by (1 + D) because the D term acts on the
+        # measured acceleration, and the wanted acceleration must not be damped away
+        ffx, ffy, ffz = sp.acc_ned_m_s2
+        kxy = 1.0 + g.xy_vel_d
+        if ffx == ffx:
+            ax += kxy * ffx
+        if ffy == ffy:
+            ay += kxy * ffy
+        if ffz == ffz:
+            az += (1.0 + g.z_vel_d) * ffz
+        # MPC_ACC_HOR_MAX bounds the manoeuvre (P, D, feedforward); the integrators' trim
+        # against wind and drag comes on top of it, bounded only by the tilt limit below
+        lim_x = lim_y = 0.0
+        ix = self._pid_x.integral
+        iy = self._pid_y.integral
+        mx = ax - ix
+        my = ay - iy
+        a2 = mx * mx + my * my
+        amax = g.acc_hor_max_m_s2
+        if a2 > amax * amax:
+            k = amax / math.sqrt(a2)
+            lim_x = 1.0 if mx > 0.0 else -1.0
+            lim_y = 1.0 if my > 0.0 else -1.0
+            ax = mx * k + ix
+            ay = my * k + iy
+        self.acc_sp = (ax, ay, az)
+
+        # --- acceleration -> thrust vector (vertical first) -----------------------------
+        scale = g.thr_hover / GRAVITY_M_S2
+        tx = ax * scale
+        ty = ay * scale
+        t_up = (GRAVITY_M_S2 - az) * scale
+        txy = math.sqrt(tx * tx + ty * ty)
+        marg = txy if txy < g.thr_xy_marg else g.thr_xy_marg
+        up_max = math.sqrt(max(g.thr_max * g.thr_max - marg * marg, 0.0))
+        lim_z = 0.0
+        if t_up > up_max:
+            t_up = up_max
+            lim_z = -1.0  # more climb (negative NED error) is not available
+        if t_up < g.thr_min:
+            t_up = g.thr_min
+            lim_z = 1.0
+        xy_max = t_up * math.tan(g.tilt_max_rad)
+        rest = math.sqrt(max(g.thr_max * g.thr_max - t_up * t_up, 0.0))
+        if rest < xy_max:
+            xy_max = rest
+        if txy > xy_max:
+            k = xy_max / txy
+            tx *= k
+            ty *= k
+            txy = xy_max
+            lim_x = 1.0 if ax > 0.0 else -1.0
+            lim_y = 1.0 if ay > 0.0 else -1.0
+        self._lim_x, self._lim_y, self._lim_z = lim_x, lim_y, lim_z
+        self.thrust_ned = (tx, ty, -t_up)
+        n = math.sqrt(txy * txy + t_up * t_up)
+        self.thrust = n
+
+        # --- heading ----------------------------------------------------------------------
+        ysp = self.yaw_sp
+        if ysp != ysp:
+            ysp = yaw_rad
+        rate_ff = 0.0
+        want = sp.yaw_rad
+        if want == want:
+            err = wrap_pi(want - ysp)
+            step = g.yaw_rate_auto_max_rad_s * dt_s
+            if err > step:
+                ysp += step
+                rate_ff = g.yaw_rate_auto_max_rad_s
+            elif err < -step:
+                ysp -= step
+                rate_ff = -g.yaw_rate_auto_max_rad_s
+            else:
+                ysp = want
+        else:
+            yr = sp.yaw_rate_rad_s
+            if yr == yr:
+                ysp += yr * dt_s
+                rate_ff = yr
+        self.yaw_sp = wrap_pi(ysp)
+        self.yaw_rate_ff = rate_ff
+        inv = 1.0 / n
+        self.quat_sp = quat_from_body_z_yaw(-tx * inv, -ty * inv, t_up * inv, self.yaw_sp)

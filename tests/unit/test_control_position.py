@@ -1,0 +1,190 @@
+"""Position/velocity loops: limits, NaN-axis modes, tilt limit with vertical priority, yaw."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from autopilot.control.gains import Gains, control_store
+from autopilot.control.position_control import PositionController, quat_from_body_z_yaw
+from autopilot.setpoint import ControlMode, Setpoint
+from sim.rotation import euler_from_quat, rotate_body_to_earth
+
+NAN = math.nan
+HOLD_AT = (0.0, 0.0, -10.0)
+STILL = (0.0, 0.0, 0.0)
+
+
+def _gains(**overrides: float) -> Gains:
+    store = control_store()
+    for k, v in overrides.items():
+        store.set(k, v)
+    return Gains.from_store(store)
+
+
+def _tilt_deg(q: tuple[float, float, float, float]) -> float:
+    x, y = q[1], q[2]
+    return math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y)))))
+
+
+def test_at_the_setpoint_thrust_is_hover_and_level() -> None:
+    pc = PositionController(_gains())
+    pc.update(HOLD_AT, STILL, 0.5, Setpoint(ControlMode.POSITION, HOLD_AT, yaw_rad=0.5), 0.02)
+    assert pc.thrust == pytest.approx(0.5)  # MPC_THR_HOVER
+    assert pc.quat_sp == pytest.approx((math.cos(0.25), 0.0, 0.0, math.sin(0.25)))
+
+
+def test_position_error_gives_p_velocity_plus_feedforward() -> None:
+    pc = PositionController(_gains())
+    sp = Setpoint(ControlMode.POSITION, (2.0, -1.0, -11.0), vel_ned_m_s=(5.0, 0.0, 0.0))
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    # x: 5 + MPC_XY_P 1.2 * 2 = 7.4; y: 1.2 * -1 = -1.2; z: MPC_Z_P 1.5 * -1 = -1.5
+    assert pc.vel_sp == pytest.approx((7.4, -1.2, -1.5))
+
+
+def test_horizontal_speed_limits() -> None:
+    pc = PositionController(_gains())
+    pc.update(HOLD_AT, STILL, 0.0, Setpoint(ControlMode.POSITION, (300.0, 400.0, -10.0)), 0.02)
+    # direction (0.6, 0.8) at MPC_XY_VEL_MAX = 12 m/s
+    assert pc.vel_sp[:2] == pytest.approx((7.2, 9.6))
+    sp = Setpoint(ControlMode.POSITION, (300.0, 400.0, -10.0), max_speed_m_s=5.0)
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    assert pc.vel_sp[:2] == pytest.approx((3.0, 4.0))
+
+
+def test_climb_and_descent_limits() -> None:
+    pc = PositionController(_gains())
+    pc.update(HOLD_AT, STILL, 0.0, Setpoint(ControlMode.POSITION, (0.0, 0.0, -100.0)), 0.02)
+    assert pc.vel_sp[2] == pytest.approx(-3.0)  # MPC_Z_VEL_MAX_UP
+    pc.update(HOLD_AT, STILL, 0.0, Setpoint(ControlMode.POSITION, (0.0, 0.0, 100.0)), 0.02)
+    assert pc.vel_sp[2] == pytest.approx(1.5)  # MPC_Z_VEL_MAX_DN
+    sp = Setpoint(ControlMode.POSITION, (0.0, 0.0, -100.0), max_climb_m_s=1.0)
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    assert pc.vel_sp[2] == pytest.approx(-1.0)
+
+
+def test_velocity_mode_and_nan_position_axes() -> None:
+    pc = PositionController(_gains())
+    sp = Setpoint(ControlMode.VELOCITY, vel_ned_m_s=(1.0, 2.0, 0.5))
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    assert pc.vel_sp == pytest.approx((1.0, 2.0, 0.5))
+    # hold x/y position, climb at 1 m/s (NaN z position with a given vz)
+    sp = Setpoint(ControlMode.POSITION, (1.0, 0.0, NAN), vel_ned_m_s=(NAN, NAN, -1.0))
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    assert pc.vel_sp == pytest.approx((1.2, 0.0, -1.0))  # 1.2 * 1 m
+    # nothing commanded on an axis: hold still on it
+    pc.update(HOLD_AT, (1.0, 1.0, 1.0), 0.0, Setpoint(ControlMode.VELOCITY), 0.02)
+    assert pc.vel_sp == (0.0, 0.0, 0.0)
+
+
+def test_tilt_limited_to_45_deg_keeping_vertical_thrust() -> None:
+    pc = PositionController(_gains(MPC_ACC_HOR_MAX=15.0))
+    sp = Setpoint(ControlMode.POSITION, (1000.0, 0.0, -10.0))
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    # wanted 1.8 * 12 = 21.6 m/s^2 > g tan 45°: clipped at exactly 45°, vertical = hover
+    assert _tilt_deg(pc.quat_sp) == pytest.approx(45.0)
+    assert -pc.thrust_ned[2] == pytest.approx(0.5)
+    assert pc.thrust == pytest.approx(0.5 * math.sqrt(2.0))
+
+
+@given(
+    st.tuples(st.floats(-500, 500), st.floats(-500, 500), st.floats(-500, 500)),
+    st.tuples(st.floats(-30, 30), st.floats(-30, 30), st.floats(-30, 30)),
+    st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-50, 50)),
+    st.floats(20.0, 60.0),
+    st.floats(2.0, 15.0),
+)
+def test_tilt_and_thrust_always_within_limits(
+    err: tuple[float, float, float],
+    vel: tuple[float, float, float],
+    acc_ff: tuple[float, float, float],
+    tilt_max_deg: float,
+    acc_max: float,
+) -> None:
+    g = _gains(MPC_TILTMAX_AIR=tilt_max_deg, MPC_ACC_HOR_MAX=acc_max)
+    pc = PositionController(g)
+    sp = Setpoint(ControlMode.POSITION, err, acc_ned_m_s2=acc_ff)
+    for _ in range(3):
+        pc.update(STILL, vel, 0.0, sp, 0.02)
+        assert _tilt_deg(pc.quat_sp) <= tilt_max_deg + 1e-6
+        assert pc.thrust <= g.thr_max + 1e-9
+        assert -pc.thrust_ned[2] >= g.thr_min - 1e-9
+        # the manoeuvre part is limited; the integrators' trim comes on top
+        trim = math.hypot(pc._pid_x.integral, pc._pid_y.integral)
+        assert math.hypot(pc.acc_sp[0], pc.acc_sp[1]) <= acc_max + trim + 1e-9
+
+
+def test_yaw_setpoint_slews_at_yawrauto_max() -> None:
+    pc = PositionController(_gains())
+    sp = Setpoint(ControlMode.POSITION, HOLD_AT, yaw_rad=math.pi / 2)
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    # 45 deg/s * 0.02 s = 0.9 deg per outer step, with 45 deg/s feedforward
+    assert math.degrees(pc.yaw_sp) == pytest.approx(0.9)
+    assert math.degrees(pc.yaw_rate_ff) == pytest.approx(45.0)
+    for _ in range(99):
+        pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    assert math.degrees(pc.yaw_sp) == pytest.approx(90.0)  # 100 steps * 0.9 deg
+    pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
+    assert pc.yaw_rate_ff == 0.0
+
+
+def test_yaw_slews_the_short_way_across_pi() -> None:
+    pc = PositionController(_gains())
+    pc.reset(math.radians(170.0))
+    pc.update(HOLD_AT, STILL, 0.0, Setpoint(ControlMode.POSITION, HOLD_AT, yaw_rad=-3.0), 0.02)
+    assert math.degrees(pc.yaw_sp) == pytest.approx(170.9)
+
+
+def test_nan_yaw_holds_the_heading_at_entry() -> None:
+    pc = PositionController(_gains())
+    pc.update(HOLD_AT, STILL, 1.2, Setpoint(ControlMode.POSITION, HOLD_AT), 0.02)
+    pc.update(HOLD_AT, STILL, 0.3, Setpoint(ControlMode.POSITION, HOLD_AT), 0.02)
+    assert pc.yaw_sp == pytest.approx(1.2)
+
+
+def test_velocity_integrator_does_not_wind_up_under_tilt_limit() -> None:
+    # zone wide open, so only the saturation logic can stop the integrator
+    pc = PositionController(_gains(MPC_ACC_HOR_MAX=15.0, MPC_VEL_I_ZONE=20.0))
+    far = Setpoint(ControlMode.VELOCITY, vel_ned_m_s=(12.0, 0.0, 0.0))
+    for _ in range(500):  # 10 s demanding 12 m/s while the vehicle stays at rest
+        pc.update(HOLD_AT, STILL, 0.0, far, 0.02)
+    # frozen while saturated: only the first step integrated
+    # (MPC_XY_VEL_I_ACC 2.0 * 12 m/s * 0.02 s = 0.48)
+    assert pc._pid_x.integral == pytest.approx(0.48)
+
+
+def test_velocity_integrators_learn_only_inside_the_zone() -> None:
+    pc = PositionController(_gains(MPC_ACC_HOR_MAX=15.0))  # MPC_VEL_I_ZONE 1 m/s
+    pc.update(
+        HOLD_AT, STILL, 0.0, Setpoint(ControlMode.VELOCITY, vel_ned_m_s=(2.0, 0.0, 2.0)), 0.02
+    )
+    assert pc._pid_x.integral == 0.0  # 2 m/s error: a manoeuvre, not a trim
+    assert pc._pid_z.integral == 0.0
+    pc = PositionController(_gains())
+    pc.update(
+        HOLD_AT, STILL, 0.0, Setpoint(ControlMode.VELOCITY, vel_ned_m_s=(0.5, 0.0, 0.5)), 0.02
+    )
+    # 2.0 * 0.5 * 0.02 = 0.02 horizontally; MPC_Z_VEL_I_ACC 2.0 * 0.5 * 0.02 = 0.02 vertically
+    assert pc._pid_x.integral == pytest.approx(0.02)
+    assert pc._pid_z.integral == pytest.approx(0.02)
+
+
+@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0), st.floats(-math.pi, math.pi))
+def test_quat_from_body_z_yaw_has_that_axis_and_heading(
+    roll: float, pitch: float, yaw: float
+) -> None:
+    # a tilted unit axis with a positive down component
+    zx = math.sin(pitch) * math.cos(roll)
+    zy = -math.sin(roll)
+    zz = math.cos(pitch) * math.cos(roll)
+    q = quat_from_body_z_yaw(zx, zy, zz, yaw)
+    assert sum(c * c for c in q) == pytest.approx(1.0)
+    assert rotate_body_to_earth(q, (0.0, 0.0, 1.0)) == pytest.approx((zx, zy, zz), abs=1e-9)
+    # body x points along the heading (x_B ⊥ y_C = (-sin ψ, cos ψ, 0)), so the ZYX yaw is ψ
+    bx = rotate_body_to_earth(q, (1.0, 0.0, 0.0))
+    assert -math.sin(yaw) * bx[0] + math.cos(yaw) * bx[1] == pytest.approx(0.0, abs=1e-9)
+    assert math.cos(yaw) * bx[0] + math.sin(yaw) * bx[1] > 0.0
+    assert math.remainder(euler_from_quat(q)[2] - yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
