@@ -25,6 +25,8 @@ API_LOCAL_BASE = 14580
 GCS_REMOTE_PORT = 14550
 GCS_LOCAL_BASE = 18570
 MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between looks at the sockets
+LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
+LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
 
 
@@ -81,6 +83,7 @@ class Runner:
         self._stop_reason: str | None = None
         self._arm_mark: tuple[int, float] | None = None  # (sim_us, wall_s) at first arming
         self._flight: tuple[float, float] | None = None  # (sim_s, wall_s) arm -> disarm
+        self._landed_mark: tuple[int, float] | None = None
         self._epoch_unix_us = time.time_ns() // 1000
         self.tlog: TlogWriter | None = None
         if options.log_dir is not None:
@@ -137,7 +140,14 @@ class Runner:
         if o.exit_after_s is not None and v.now_us >= o.exit_after_s * US_PER_S:
             return f"exit after {o.exit_after_s:g} s"
         if o.exit_on_land and v.landed_and_disarmed:
-            return "landed and disarmed"
+            # linger so that clients see the disarmed heartbeat before the link goes quiet
+            if self._landed_mark is None:
+                self._landed_mark = (v.now_us, time.monotonic())
+            sim0, wall0 = self._landed_mark
+            if v.now_us - sim0 >= LINGER_SIM_US and time.monotonic() - wall0 >= LINGER_WALL_S:
+                return "landed and disarmed"
+        else:
+            self._landed_mark = None
         return None
 
     async def run(self) -> RunResult:

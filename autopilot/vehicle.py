@@ -155,7 +155,9 @@ class Vehicle:
             self.mag = self.sensors.mag(s, now)
         if self._outer.due(now):
             self._outer_loop(est, now)
-        self.duty = self.cascade.update_inner(est, s.battery_voltage_v, FAST_DT_US / US_PER_S)
+        duty = self.cascade.update_inner(est, s.battery_voltage_v, FAST_DT_US / US_PER_S)
+        # a disarm (or kill) between outer ticks stops the motors at once
+        self.duty = duty if self.commander.armed else NO_DUTY
 
     def _outer_loop(self, est: Estimate, now: int) -> None:
         was_armed = self.commander.armed
@@ -163,6 +165,8 @@ class Vehicle:
         if self.commander.armed and not was_armed:
             self.cascade.reset()
         self.cascade.armed = self.commander.armed
+        if self.commander.armed != was_armed:
+            self._announce_state(now)
         self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
         if not self.plant.on_ground:
             self.ever_airborne = True
@@ -170,6 +174,13 @@ class Vehicle:
             self._try_auto_start(est, now)
         self._flush_commander_outbox()
         self.log.append(now, self)
+
+    def _announce_state(self, now: int) -> None:
+        """Arming state changed: tell every client at once instead of at the next 1 Hz beat."""
+        for build in (self.telemetry.heartbeat, self.telemetry.extended_sys_state):
+            msg = build(now)
+            for link in self.links:
+                link.send(msg)
 
     def _try_auto_start(self, est: Estimate, now: int) -> None:
         """Headless runs: arm and switch to AUTO.MISSION as a ground station would."""
@@ -208,8 +219,12 @@ class Vehicle:
     def _handle_event(self, link: LinkEndpoint, ev: object) -> None:
         now = self.clock.now_us
         if isinstance(ev, CommandRequest):
+            was_armed = self.commander.armed
             out = self.commander.handle_command(ev, self.estimate, now)
             link.ack_command(ev, out.result)
+            if self.commander.armed != was_armed:
+                self.cascade.armed = self.commander.armed
+                self._announce_state(now)
             if out.text:
                 self.broadcast_statustext(out.severity, out.text)
             self._flush_commander_outbox()

@@ -1,0 +1,1 @@
+"""Example QGroundControl plans shipped with hexsitl (package data: ``*.plan``)."""

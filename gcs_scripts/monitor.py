@@ -1,0 +1,284 @@
+"""A live terminal view of one vehicle's telemetry with MAVSDK (native binding 4.x).
+
+Refreshes about twice a second: position, velocity, attitude, battery, GPS, flight mode,
+armed / in-air state, mission progress and the last status text. ``--once`` prints one
+snapshot and exits (scripts and tests), ``--duration S`` stops after S seconds.
+
+    python -m gcs_scripts.monitor --url udpin://0.0.0.0:14540
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from mavsdk import log_unsubscribe
+from mavsdk.asyncio import Configuration, Mavsdk, MavsdkConnectionError
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync, MissionRawError
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from mavsdk.component_type import ComponentType
+
+try:
+    from gcs_scripts.fly_plan import quiet_mavsdk_log
+except ImportError:  # run as a file from a checkout: python gcs_scripts/monitor.py
+    from fly_plan import quiet_mavsdk_log  # type: ignore[no-redef]
+
+DEFAULT_URL = "udpin://0.0.0.0:14540"
+REFRESH_S = 0.5
+FIRST_DATA_WAIT_S = 3.0  # --once: how long to wait for every stream to arrive once
+CLEAR_SCREEN = "\x1b[H\x1b[2J"
+NAN = math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class Snapshot:
+    """One look at the vehicle; NaN or empty where nothing has arrived yet."""
+
+    sysid: int = 0
+    lat_deg: float = NAN
+    lon_deg: float = NAN
+    rel_alt_m: float = NAN
+    vn_m_s: float = NAN
+    ve_m_s: float = NAN
+    vd_m_s: float = NAN
+    roll_deg: float = NAN
+    pitch_deg: float = NAN
+    yaw_deg: float = NAN
+    battery_v: float = NAN
+    battery_pct: float = NAN
+    gps_fix: str = "?"
+    gps_sats: int = 0
+    flight_mode: str = "?"
+    armed: bool = False
+    in_air: bool = False
+    landed_state: str = "?"
+    mission_current: int = -1
+    mission_total: int = 0
+    status_text: str = ""
+
+    @property
+    def complete(self) -> bool:
+        """Every periodic stream has arrived at least once (1 Hz ones take a second)."""
+        return (
+            math.isfinite(self.lat_deg)
+            and math.isfinite(self.battery_v)
+            and math.isfinite(self.roll_deg)
+            and self.gps_fix != "NO_GPS"
+            and self.landed_state != "UNKNOWN"
+        )
+
+
+def _f(v: float, spec: str) -> str:
+    return format(v, spec) if math.isfinite(v) else "-"
+
+
+def format_snapshot(s: Snapshot) -> str:
+    """The text block of one snapshot (pure, so it can be tested without a vehicle)."""
+    ground_speed = math.hypot(s.vn_m_s, s.ve_m_s)
+    if s.mission_total > 0:
+        mission = f"{max(s.mission_current, 0)}/{s.mission_total}"
+    elif s.mission_current >= 0:
+        mission = f"{s.mission_current}/?"  # MISSION_CURRENT seen, the mission not downloaded
+    else:
+        mission = "none"
+    return "\n".join(
+        [
+            f"vehicle {s.sysid}   mode {s.flight_mode}   "
+            f"{'ARMED' if s.armed else 'disarmed'}   "
+            f"{'in air' if s.in_air else 'on ground'} ({s.landed_state})",
+            f"position  lat {_f(s.lat_deg, '.7f')}  lon {_f(s.lon_deg, '.7f')}  "
+            f"rel alt {_f(s.rel_alt_m, '.1f')} m",
+            f"velocity  N {_f(s.vn_m_s, '.2f')}  E {_f(s.ve_m_s, '.2f')}  "
+            f"D {_f(s.vd_m_s, '.2f')} m/s  (ground {_f(ground_speed, '.2f')} m/s)",
+            f"attitude  roll {_f(s.roll_deg, '.1f')}  pitch {_f(s.pitch_deg, '.1f')}  "
+            f"yaw {_f(s.yaw_deg, '.1f')} deg",
+            f"battery   {_f(s.battery_v, '.2f')} V  {_f(s.battery_pct, '.0f')} %",
+            f"gps       fix {s.gps_fix}  sats {s.gps_sats}",
+            f"mission   {mission}",
+            f"status    {s.status_text or '-'}",
+        ]
+    )
+
+
+class Watcher:
+    """Latest telemetry of one system, read through MAVSDK's cached getters."""
+
+    def __init__(self, drone: Any, sysid: int) -> None:
+        self.sysid = sysid
+        self.telemetry = TelemetryAsync(drone)
+        self.mission_raw = MissionRawAsync(drone)
+        self.last_status = ""
+        self.downloaded_total = 0
+        self._tasks: list[asyncio.Task[None]] = []
+
+    async def _follow_status(self) -> None:
+        async for st in self.telemetry.subscribe_status_text():
+            self.last_status = f"[{st.type.name}] {st.text}"
+
+    async def _download_mission(self) -> None:
+        # MAVSDK learns a mission's length only by transferring it, as QGC does on connect.
+        with contextlib.suppress(MissionRawError):
+            self.downloaded_total = len(await self.mission_raw.download_mission())
+
+    def start(self, download_mission: bool) -> None:
+        self._tasks.append(asyncio.create_task(self._follow_status()))
+        if download_mission:
+            self._tasks.append(asyncio.create_task(self._download_mission()))
+
+    async def settle(self, timeout_s: float) -> None:
+        """Wait (bounded) for the mission download, so a single snapshot has the total."""
+        pending = [t for t in self._tasks[1:] if not t.done()]
+        if pending:
+            await asyncio.wait(pending, timeout=timeout_s)
+
+    async def close(self) -> None:
+        status, *downloads = self._tasks
+        for task in downloads:
+            if not task.done():
+                # The download blocks an executor thread: stop it in MAVSDK, then let it end.
+                with contextlib.suppress(MissionRawError):
+                    await self.mission_raw.cancel_mission_download()
+                await asyncio.wait([task], timeout=5.0)
+        status.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await status
+        self.mission_raw.destroy()
+        self.telemetry.destroy()
+
+    async def snapshot(self) -> Snapshot:
+        t = self.telemetry
+        pos = await t.position()
+        vel = await t.velocity_ned()
+        att = await t.attitude_euler()
+        bat = await t.battery()
+        gps = await t.gps_info()
+        progress = await self.mission_raw.mission_progress()
+        return Snapshot(
+            sysid=self.sysid,
+            lat_deg=pos.latitude_deg,
+            lon_deg=pos.longitude_deg,
+            rel_alt_m=pos.relative_altitude_m,
+            vn_m_s=vel.north_m_s,
+            ve_m_s=vel.east_m_s,
+            vd_m_s=vel.down_m_s,
+            roll_deg=att.roll_deg,
+            pitch_deg=att.pitch_deg,
+            yaw_deg=att.yaw_deg,
+            battery_v=bat.voltage_v,
+            battery_pct=bat.remaining_percent,
+            gps_fix=gps.fix_type.name,
+            gps_sats=gps.num_satellites,
+            flight_mode=(await t.flight_mode()).name,
+            armed=await t.armed(),
+            in_air=await t.in_air(),
+            landed_state=(await t.landed_state()).name,
+            mission_current=progress.current,
+            mission_total=progress.total if progress.total > 0 else self.downloaded_total,
+            status_text=self.last_status,
+        )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="monitor", description="Live telemetry view (MAVSDK).")
+    p.add_argument("--url", default=DEFAULT_URL, help=f"MAVSDK connection URL ({DEFAULT_URL})")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="seconds to wait for a vehicle to answer (30)",
+    )
+    p.add_argument("--once", action="store_true", help="print one snapshot and exit")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    p.add_argument("--no-clear", action="store_true", help="append snapshots instead of redrawing")
+    p.add_argument(
+        "--no-download",
+        action="store_true",
+        help="stay passive: do not download the mission to learn its length",
+    )
+    p.add_argument(
+        "-v", "--verbose", action="store_true", help="show MAVSDK's own debug and info log"
+    )
+    return p
+
+
+async def monitor(
+    url: str,
+    timeout_s: float,
+    once: bool,
+    duration_s: float | None,
+    clear: bool,
+    out: Callable[[str], None],
+    download_mission: bool = True,
+) -> int:
+    """Watch the first autopilot on ``url``; 0 when done, 1 when no vehicle answered."""
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        try:
+            await m.add_any_connection(url)
+        except MavsdkConnectionError as exc:
+            print(f"monitor: error: cannot open {url}: {exc}", file=sys.stderr)
+            return 1
+        drone = await m.first_autopilot(timeout_s=timeout_s)
+        if drone is None:
+            print(
+                f"monitor: error: no vehicle answered on {url} within {timeout_s:g} s",
+                file=sys.stderr,
+            )
+            return 1
+        watcher = Watcher(drone, await drone.get_system_id())
+        watcher.start(download_mission)
+        try:
+            if once:
+                deadline = time.monotonic() + FIRST_DATA_WAIT_S
+                await watcher.settle(FIRST_DATA_WAIT_S)
+                snap = await watcher.snapshot()
+                while not snap.complete and time.monotonic() < deadline:
+                    await asyncio.sleep(0.1)
+                    snap = await watcher.snapshot()
+                out(format_snapshot(snap))
+                return 0
+            end = None if duration_s is None else time.monotonic() + duration_s
+            while end is None or time.monotonic() < end:
+                text = format_snapshot(await watcher.snapshot())
+                out(CLEAR_SCREEN + text if clear else text + "\n")
+                await asyncio.sleep(REFRESH_S)
+            return 0
+        finally:
+            await watcher.close()
+    finally:
+        m.destroy()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ns = build_parser().parse_args(argv)
+    if ns.timeout <= 0 or (ns.duration is not None and ns.duration <= 0):
+        print("monitor: error: --timeout and --duration must be > 0", file=sys.stderr)
+        return 2
+    clear = sys.stdout.isatty() and not ns.no_clear
+
+    def out(text: str) -> None:
+        print(text, flush=True)
+
+    if not ns.verbose:
+        quiet_mavsdk_log()
+    try:
+        return asyncio.run(
+            monitor(ns.url, ns.timeout, ns.once, ns.duration, clear, out, not ns.no_download)
+        )
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        if not ns.verbose:
+            log_unsubscribe()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
