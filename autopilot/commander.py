@@ -1,0 +1,972 @@
+"""The commander: arming, flight modes, commands, failsafes and land detection, as PX4's.
+
+Called at 50 Hz with the estimate; answers MAV_CMD requests with a :class:`CommandOutcome`
+and produces the :class:`Setpoint` the control cascade flies. Mode semantics, command
+results and texts follow PX4 (``src/modules/commander``, ``navigator``, flight tasks):
+a mode change that cannot happen now is TEMPORARILY_REJECTED with a STATUSTEXT saying why,
+arming refusals likewise; parameters that make no sense are DENIED; unknown commands are
+UNSUPPORTED. Duplicates (MAVSDK resends) are idempotent: re-requesting the active mode does
+not restart it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from autopilot.commander_events import (
+    ACCEPTED,
+    DENIED,
+    SEV_CRITICAL,
+    SEV_INFO,
+    SEV_WARNING,
+    TEMPORARILY_REJECTED,
+    UNSUPPORTED,
+    CommandOutcome,
+    ItemReached,
+    Outbound,
+    StatusText,
+)
+from autopilot.commander_manual import ManualInput, Sticks, StickTask
+from autopilot.commander_params import (
+    OBL_ALTITUDE,
+    OBL_DISARM,
+    OBL_LAND,
+    OBL_MANUAL,
+    OBL_POSITION,
+    OBL_RETURN,
+    OBL_TERMINATE,
+    RCL_DISABLED,
+    RCL_DISARM,
+    RCL_HOLD,
+    RCL_LAND,
+    RCL_RETURN,
+    RCL_TERMINATE,
+)
+from autopilot.estimate import Estimate
+from autopilot.flight_tasks import (
+    LandDescent,
+    LegTracker,
+    MotionLimits,
+    OrbitTask,
+    OrbitYaw,
+    ReturnPhase,
+    ReturnTask,
+    hold_setpoint,
+    stopping_point,
+    yaw_towards,
+)
+from autopilot.land_detector import LOW_THRUST_FRACTION, LandDetector
+from autopilot.mavlink.events import CommandRequest
+from autopilot.mission_executor import ACTIVE, FlightPhase, MissionExecutor
+from autopilot.mission_item import MissionItem
+from autopilot.offboard import OffboardInput
+from autopilot.params import ParamStore
+from autopilot.px4_modes import (
+    FlightMode,
+    base_mode,
+    mode_from_base_mode,
+    mode_from_main_sub,
+)
+from autopilot.setpoint import IDLE, ControlMode, Setpoint
+from sim.geodesy import GeoOrigin
+
+Vec3 = tuple[float, float, float]
+NAN = math.nan
+
+# MAV_CMD handled here
+CMD_NAV_WAYPOINT = 16
+CMD_NAV_RETURN_TO_LAUNCH = 20
+CMD_NAV_LAND = 21
+CMD_NAV_TAKEOFF = 22
+CMD_DO_ORBIT = 34
+CMD_DO_SET_MODE = 176
+CMD_DO_CHANGE_SPEED = 178
+CMD_DO_SET_HOME = 179
+CMD_DO_FLIGHTTERMINATION = 185
+CMD_DO_REPOSITION = 192
+CMD_DO_PAUSE_CONTINUE = 193
+CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
+CMD_MISSION_START = 300
+CMD_COMPONENT_ARM_DISARM = 400
+CMD_INJECT_FAILURE = 420
+# camera and gimbal commands: accepted (no such payload yet), counted in ``payload_commands``
+PAYLOAD_COMMANDS = frozenset({203, 206, 530, 1000, 1001, 2000, 2001, 2500, 2501})
+
+FORCE_MAGIC = 21196  # ARM_DISARM param2: arm without checks / disarm in the air (kill)
+INT32_MAX_F = 2147483647.0  # COMMAND_INT x/y "use current position"
+
+# MAV_STATE, MAV_LANDED_STATE
+MAV_STATE_STANDBY = 3
+MAV_STATE_ACTIVE = 4
+LANDED_ON_GROUND = 1
+LANDED_IN_AIR = 2
+LANDED_TAKEOFF = 3
+LANDED_LANDING = 4
+
+RELATIVE_FRAMES = frozenset({3, 6, 10, 11})
+ORBIT_DEFAULT_RADIUS_M = 10.0
+ORBIT_DEFAULT_SPEED_M_S = 1.0  # PX4 FlightTaskOrbit's default tangential speed
+DT_MAX_S = 0.2
+
+
+def _finite(v: float) -> bool:
+    return math.isfinite(v)
+
+
+class Commander:
+    """Vehicle state machine; everything the telemetry reports is a plain attribute."""
+
+    def __init__(self, params: ParamStore, origin: GeoOrigin) -> None:
+        self._params = params
+        self._origin = origin
+        self.mission = MissionExecutor(params, origin)
+        self.offboard = OffboardInput(origin)
+        self.manual = ManualInput()
+        self.land_detector = LandDetector(params)
+        self.armed = False
+        self.mode = FlightMode.LOITER  # PX4 SITL without RC shows Hold after boot
+        self.setpoint: Setpoint = IDLE
+        self.reboot_requested = False
+        self.payload_commands = 0
+        self.home_valid = False
+        self.home_ned_m: Vec3 = (0.0, 0.0, 0.0)
+        self.home_yaw_rad = 0.0
+        self._outbox: list[Outbound] = []
+        self._est: Estimate | None = None
+        self._last_us = -1
+        self._landed_since_us = 0
+        self._taken_off = False
+        self._speed_override_m_s = NAN
+        # per-mode state
+        self._hold_pos: Vec3 = (0.0, 0.0, 0.0)
+        self._yaw = 0.0
+        self._goto: list[LegTracker] = []
+        self._goto_targets: list[Vec3] = []
+        self._goto_speed_m_s = NAN
+        self._goto_speed_limits = MotionLimits.from_params(params)
+        self._takeoff_yaw = NAN
+        self._takeoff_leg: LegTracker | None = None
+        self._takeoff_z = NAN
+        self._land: LandDescent | None = None
+        self._rtl: ReturnTask | None = None
+        self._orbit: OrbitTask | None = None
+        self._stick: StickTask | None = None
+        self._commands: dict[int, Callable[[CommandRequest, Estimate, int], CommandOutcome]] = {
+            CMD_COMPONENT_ARM_DISARM: self._cmd_arm_disarm,
+            CMD_NAV_TAKEOFF: self._cmd_takeoff,
+            CMD_NAV_LAND: self._cmd_land,
+            CMD_NAV_RETURN_TO_LAUNCH: self._cmd_rtl,
+            CMD_DO_SET_MODE: self._cmd_set_mode,
+            CMD_DO_REPOSITION: self._cmd_reposition,
+            CMD_DO_ORBIT: self._cmd_orbit,
+            CMD_DO_SET_HOME: self._cmd_set_home,
+            CMD_DO_CHANGE_SPEED: self._cmd_change_speed,
+            CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
+            CMD_MISSION_START: self._cmd_mission_start,
+            CMD_DO_PAUSE_CONTINUE: self._cmd_pause_continue,
+            CMD_INJECT_FAILURE: self._cmd_inject_failure,
+            CMD_DO_FLIGHTTERMINATION: self._cmd_flight_termination,
+        }
+
+    # ---- read-only state for telemetry ----------------------------------------------------
+
+    @property
+    def main_mode(self) -> int:
+        return self.mode.main
+
+    @property
+    def sub_mode(self) -> int:
+        return self.mode.sub
+
+    @property
+    def custom_mode(self) -> int:
+        return self.mode.custom_mode
+
+    @property
+    def base_mode(self) -> int:
+        return base_mode(self.mode, self.armed)
+
+    @property
+    def system_status(self) -> int:
+        return MAV_STATE_ACTIVE if self.armed else MAV_STATE_STANDBY
+
+    @property
+    def landed(self) -> bool:
+        return self.land_detector.landed
+
+    @property
+    def landed_state(self) -> int:
+        if not self.armed or self.land_detector.landed:
+            return LANDED_ON_GROUND
+        mode = self.mode
+        if mode is FlightMode.TAKEOFF:
+            return LANDED_TAKEOFF
+        if mode is FlightMode.LAND:
+            return LANDED_LANDING
+        if mode is FlightMode.RTL and self._rtl is not None and self._rtl.phase is ReturnPhase.LAND:
+            return LANDED_LANDING
+        if mode is FlightMode.MISSION:
+            phase = self.mission.phase
+            if phase is FlightPhase.TAKEOFF:
+                return LANDED_TAKEOFF
+            if phase is FlightPhase.LANDING:
+                return LANDED_LANDING
+        return LANDED_IN_AIR
+
+    @property
+    def home_lat_deg(self) -> float:
+        return self._origin.to_geodetic(*self.home_ned_m)[0]
+
+    @property
+    def home_lon_deg(self) -> float:
+        return self._origin.to_geodetic(*self.home_ned_m)[1]
+
+    @property
+    def home_alt_m(self) -> float:
+        return self._origin.to_geodetic(*self.home_ned_m)[2]
+
+    @property
+    def mission_seq_current(self) -> int:
+        return self.mission.current_seq
+
+    @property
+    def mission_total(self) -> int:
+        return self.mission.total
+
+    @property
+    def mission_state(self) -> int:
+        return self.mission.state
+
+    @property
+    def mission_id(self) -> int:
+        return self.mission.mission_id
+
+    def target_global(self) -> tuple[float, float, float] | None:
+        """The position setpoint as (lat deg, lon deg, alt AMSL m), None when not commanded."""
+        p = self.setpoint.pos_ned_m
+        if self.setpoint.mode is not ControlMode.POSITION or not all(_finite(v) for v in p):
+            return None
+        return self._origin.to_geodetic(*p)
+
+    def drain_outbox(self) -> list[Outbound]:
+        out = self._outbox
+        out.extend(self.mission.drain())
+        self._outbox = []
+        return out
+
+    # ---- mission plan ---------------------------------------------------------------------
+
+    def on_mission_stored(self, items: tuple[MissionItem, ...]) -> None:
+        """A new plan. Flying a mission, PX4 continues with the new plan from its start."""
+        flying = self.mode is FlightMode.MISSION and self.mission.state == ACTIVE
+        self.mission.set_plan(items)
+        if flying and self._est is not None:
+            self._activate_mission_or_hold(self._est, self._last_us)
+
+    def on_mission_cleared(self) -> None:
+        flying = self.mode is FlightMode.MISSION and self.mission.state == ACTIVE
+        self.mission.clear()
+        if flying and self._est is not None:
+            self._switch(FlightMode.LOITER, self._est, self._last_us, "Mission cleared, holding")
+
+    def on_mission_set_current(self, seq: int) -> None:
+        if not self.mission.set_current(seq):
+            return
+        if self.mode is FlightMode.MISSION and self.armed and self._est is not None:
+            self._activate_mission_or_hold(self._est, self._last_us)
+
+    def _activate_mission_or_hold(self, est: Estimate, now_us: int) -> None:
+        refusal = self.mission.activate(est, now_us, self.home_ned_m, self.landed)
+        if refusal is not None:
+            self._switch(FlightMode.LOITER, est, now_us, refusal)
+
+    # ---- vehicle messages -----------------------------------------------------------------
+
+    def on_vehicle_message(self, msg: object, est: Estimate, now_us: int) -> None:
+        """Offboard setpoints and MANUAL_CONTROL; anything else is ignored."""
+        get_type = getattr(msg, "get_type", None)
+        kind = get_type() if callable(get_type) else None
+        if kind == "MANUAL_CONTROL":
+            self.manual.on_message(msg, now_us)
+        else:
+            self.offboard.on_message(msg, est, now_us, self.home_ned_m)
+
+    # ---- commands -------------------------------------------------------------------------
+
+    def handle_command(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        """Answer one COMMAND_LONG/COMMAND_INT; never raises on peer input."""
+        self._est = est
+        handler = self._commands.get(req.command)
+        if handler is not None:
+            return handler(req, est, now_us)
+        if req.command in PAYLOAD_COMMANDS:
+            self.payload_commands += 1
+            return CommandOutcome(ACCEPTED)
+        return CommandOutcome(UNSUPPORTED)
+
+    @staticmethod
+    def _reject(text: str, result: int = TEMPORARILY_REJECTED) -> CommandOutcome:
+        return CommandOutcome(result, text, SEV_CRITICAL)
+
+    def _cmd_arm_disarm(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        p1, p2 = req.params[0], req.params[1]
+        action = round(p1) if _finite(p1) else -1
+        if action not in (0, 1):
+            return self._reject(f"Unsupported ARM_DISARM param: {p1:.3f}", DENIED)
+        forced = _finite(p2) and round(p2) == FORCE_MAGIC
+        if action == 1:
+            if self.armed:
+                return CommandOutcome(ACCEPTED)
+            reason = None if forced else self.arming_refusal(est, now_us)
+            if reason is not None:
+                return self._reject(reason)
+            self._arm(est, now_us)
+            return CommandOutcome(ACCEPTED, "Armed by external command", SEV_INFO)
+        if not self.armed:
+            return CommandOutcome(ACCEPTED)
+        if not forced and not self.landed:
+            return self._reject("Disarming denied: not landed")
+        self._disarm("kill-switch" if forced and not self.landed else "external command")
+        return CommandOutcome(ACCEPTED)
+
+    def _takeoff_target_z(self, req: CommandRequest) -> float:
+        alt = req.params[6]
+        if _finite(alt):
+            if req.is_int and req.frame in RELATIVE_FRAMES:
+                return self.home_ned_m[2] - alt
+            return self._origin.alt_m - alt
+        return self.home_ned_m[2] - self._params.get("MIS_TAKEOFF_ALT")
+
+    def _cmd_takeoff(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        if not self.armed:
+            return self._reject("Takeoff denied: vehicle not armed")
+        reason = self._mode_refusal(FlightMode.TAKEOFF, est, now_us)
+        if reason is not None:
+            return self._reject(reason)
+        target_z = self._takeoff_target_z(req)
+        yaw_deg = req.params[3]
+        self._takeoff_yaw = math.radians(yaw_deg) if _finite(yaw_deg) else NAN
+        if self.mode is FlightMode.TAKEOFF and abs(target_z - self._takeoff_z) < 1e-3:
+            return CommandOutcome(ACCEPTED)  # a resend: keep climbing
+        self._takeoff_z = target_z
+        if self.mode is FlightMode.TAKEOFF:
+            self._start_takeoff(est)
+        else:
+            self._switch(FlightMode.TAKEOFF, est, now_us)
+        return CommandOutcome(ACCEPTED)
+
+    def _cmd_land(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        if not self.armed:
+            return self._reject("Land denied: vehicle not armed")
+        out = self._request_mode(FlightMode.LAND, est, now_us)
+        if out.result == ACCEPTED:
+            return CommandOutcome(ACCEPTED, "Landing at current position", SEV_INFO)
+        return out
+
+    def _cmd_rtl(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        if not self.armed:
+            return self._reject("Return denied: vehicle not armed")
+        out = self._request_mode(FlightMode.RTL, est, now_us)
+        if out.result == ACCEPTED:
+            return CommandOutcome(ACCEPTED, "Returning to launch", SEV_INFO)
+        return out
+
+    def _cmd_set_mode(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        p1, p2, p3 = req.params[0], req.params[1], req.params[2]
+        base = int(p1) if _finite(p1) and p1 >= 0 else 0
+        if base & 1:  # MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            main = int(p2) if _finite(p2) else -1
+            sub = int(p3) if _finite(p3) else 0
+            mode = mode_from_main_sub(main, sub)
+        else:
+            mode = mode_from_base_mode(base)
+        if mode is None:
+            return self._reject("Unsupported mode", DENIED)
+        if mode is FlightMode.ORBIT and self.mode is not FlightMode.ORBIT:
+            return self._reject("Orbit mode needs DO_ORBIT")
+        return self._request_mode(mode, est, now_us)
+
+    def _command_position(self, req: CommandRequest, est: Estimate) -> Vec3:
+        """Target of DO_REPOSITION / DO_ORBIT centre: x/y/z with "current" defaults."""
+        x, y, z = req.params[4], req.params[5], req.params[6]
+        here = est.pos_ned_m
+        if req.is_int:
+            use_current = (
+                not (_finite(x) and _finite(y))
+                or (x == 0 and y == 0)
+                or (x >= INT32_MAX_F or y >= INT32_MAX_F)
+            )
+            lat, lon = x * 1e-7, y * 1e-7
+        else:
+            use_current = not (_finite(x) and _finite(y))
+            lat, lon = x, y
+        if use_current:
+            n, e = here[0], here[1]
+        else:
+            n, e, _ = self._origin.to_ned(lat, lon, self._origin.alt_m)
+        if not _finite(z):
+            d = here[2]
+        elif req.is_int and req.frame in RELATIVE_FRAMES:
+            d = self.home_ned_m[2] - z
+        else:
+            d = self._origin.alt_m - z
+        return (n, e, d)
+
+    def _cmd_reposition(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        if not self.armed:
+            return self._reject("Reposition denied: vehicle not armed")
+        reason = self._mode_refusal(FlightMode.LOITER, est, now_us)
+        if reason is not None:
+            return self._reject(reason)
+        target = self._command_position(req, est)
+        lat_ok = -90.0 <= self._origin.to_geodetic(*target)[0] <= 90.0
+        if not lat_ok:
+            return self._reject("Reposition denied: invalid position", DENIED)
+        speed = req.params[0]
+        self._goto_speed_m_s = speed if _finite(speed) and speed > 0.0 else NAN
+        yaw = req.params[3]
+        if self.mode is not FlightMode.LOITER:
+            self._switch(FlightMode.LOITER, est, now_us)
+        self._start_goto(target, est, yaw if _finite(yaw) else NAN)
+        return CommandOutcome(ACCEPTED)
+
+    def _cmd_orbit(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        if not self.armed or self.landed:
+            return self._reject("Orbit denied: vehicle not flying")
+        reason = self._mode_refusal(FlightMode.ORBIT, est, now_us)
+        if reason is not None:
+            return self._reject(reason)
+        radius, speed, yaw_b = req.params[0], req.params[1], req.params[2]
+        center = self._command_position(req, est)
+        prev = self._orbit if self.mode is FlightMode.ORBIT else None
+        x, y = req.params[4], req.params[5]
+        keep_center = prev is not None and (
+            not (_finite(x) and _finite(y)) or (req.is_int and x >= INT32_MAX_F)
+        )
+        if keep_center and prev is not None:
+            center = (prev.center[0], prev.center[1], center[2])
+        if not _finite(radius) or radius == 0.0:
+            if prev is not None:
+                radius = prev.radius_m
+            else:
+                here = est.pos_ned_m
+                dist = math.hypot(here[0] - center[0], here[1] - center[1])
+                radius = dist if dist >= 1.0 else ORBIT_DEFAULT_RADIUS_M
+        if not _finite(speed) or speed == 0.0:
+            speed = prev.speed_m_s if prev is not None else ORBIT_DEFAULT_SPEED_M_S
+        try:
+            yaw_mode = OrbitYaw(int(yaw_b)) if _finite(yaw_b) else OrbitYaw.FRONT_TO_CENTER
+        except ValueError:
+            yaw_mode = OrbitYaw.FRONT_TO_CENTER
+        if speed < 0.0:  # a negative speed flies the other way round, as PX4
+            radius, speed = -radius, -speed
+        limits = self._limits(NAN)
+        if (
+            prev is not None
+            and prev.center == (center[0], center[1])
+            and prev.z_m == center[2]
+            and abs(prev.radius_m - abs(radius)) < 1e-6
+        ):
+            prev.set_speed(speed)  # a resend or a speed change: keep circling smoothly
+        else:
+            self._orbit = OrbitTask(
+                (center[0], center[1]), center[2], radius, speed, yaw_mode, limits, est
+            )
+        if self.mode is not FlightMode.ORBIT:
+            self._switch(FlightMode.ORBIT, est, now_us)
+        return CommandOutcome(ACCEPTED)
+
+    def _cmd_set_home(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        p1 = req.params[0]
+        if _finite(p1) and p1 > 0.5:
+            if not est.global_position_valid:
+                return self._reject("Set home denied: no global position")
+            self._set_home(est.pos_ned_m, est.yaw_rad)
+            return CommandOutcome(ACCEPTED)
+        x, y, z = req.params[4], req.params[5], req.params[6]
+        if not (_finite(x) and _finite(y) and _finite(z)):
+            return self._reject("Set home denied: position missing", DENIED)
+        lat, lon = (x * 1e-7, y * 1e-7) if req.is_int else (x, y)
+        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
+            return self._reject("Set home denied: invalid position", DENIED)
+        alt = z
+        if req.is_int and req.frame in RELATIVE_FRAMES:
+            alt = self.home_alt_m + z
+        yaw_deg = req.params[3]
+        yaw = math.radians(yaw_deg) if _finite(yaw_deg) else self.home_yaw_rad
+        self._set_home(self._origin.to_ned(lat, lon, alt), yaw)
+        return CommandOutcome(ACCEPTED)
+
+    def _cmd_change_speed(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        speed = req.params[1]
+        if not _finite(speed) or speed == -1.0:
+            return CommandOutcome(ACCEPTED)  # no change
+        if speed == -2.0:
+            new = NAN
+        elif 0.0 < speed <= 50.0:
+            new = speed
+        else:
+            return self._reject(f"Speed change denied: {speed:g} m/s", DENIED)
+        self._speed_override_m_s = new
+        self.mission.speed_m_s = new
+        if self.mode is FlightMode.LOITER and self._goto_targets:
+            self._goto_speed_m_s = NAN
+            self._start_goto(self._goto_targets[-1], est, self._yaw)
+        return CommandOutcome(ACCEPTED)
+
+    def _cmd_reboot(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        p1 = req.params[0]
+        action = round(p1) if _finite(p1) else 0
+        if action == 0:
+            return CommandOutcome(ACCEPTED)
+        if action not in (1, 2, 3):
+            return CommandOutcome(DENIED)
+        if self.armed:
+            return self._reject("Reboot denied: vehicle armed", DENIED)
+        self.reboot_requested = True
+        return CommandOutcome(ACCEPTED)
+
+    def _cmd_mission_start(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
+        total = self.mission.total
+        if total == 0:
+            return self._reject("Mission start denied: no valid mission", DENIED)
+        first = req.params[0]
+        if not (_finite(first) and -1.0 <= first < total):
+            return self._reject(f"Mission start denied: item {first:g} not in plan", DENIED)
+        if first >= 0:
+            self.mission.set_current(int(first))
+        if not self.armed:
+            reason = self.arming_refusal(est, now_us, FlightMode.MISSION)
+            if reason is not None:
+                return self._reject(reason)
+            self._switch(FlightMode.MISSION, est, now_us)
+            self._arm(est, now_us)
+            return CommandOutcome(ACCEPTED)
+        return self._request_mode(FlightMode.MISSION, est, now_us, restart=first >= 0)
+
+    def _cmd_pause_continue(
+        self, req: CommandRequest, est: Estimate, now_us: int
+    ) -> CommandOutcome:
+        p1 = req.params[0]
+        if _finite(p1) and round(p1) == 0:
+            if not self.armed:
+                return self._reject("Pause denied: vehicle not armed")
+            return self._request_mode(FlightMode.LOITER, est, now_us)
+        if _finite(p1) and round(p1) == 1:
+            if not self.armed:
+                return self._reject("Continue denied: vehicle not armed")
+            return self._request_mode(FlightMode.MISSION, est, now_us)
+        return self._reject(f"Unsupported PAUSE_CONTINUE param: {p1:g}", DENIED)
+
+    def _cmd_inject_failure(
+        self, req: CommandRequest, est: Estimate, now_us: int
+    ) -> CommandOutcome:
+        p = self._params
+        enabled = "SYS_FAILURE_EN" in p and p.get_int("SYS_FAILURE_EN") == 1
+        if not enabled:
+            return self._reject("Failure injection disabled (SYS_FAILURE_EN = 0)", DENIED)
+        return CommandOutcome(UNSUPPORTED, "Failure injection not supported yet", SEV_WARNING)
+
+    def _cmd_flight_termination(
+        self, req: CommandRequest, est: Estimate, now_us: int
+    ) -> CommandOutcome:
+        p1 = req.params[0]
+        if not (_finite(p1) and p1 > 0.5) or not self.armed:
+            return CommandOutcome(DENIED)
+        self._disarm("flight termination")
+        return CommandOutcome(ACCEPTED, "Flight termination: motors stopped", SEV_CRITICAL)
+
+    # ---- arming ---------------------------------------------------------------------------
+
+    def arming_refusal(
+        self, est: Estimate, now_us: int, mode: FlightMode | None = None
+    ) -> str | None:
+        """Why arming is refused now (the STATUSTEXT), or None when it is allowed."""
+        mode = self.mode if mode is None else mode
+        checks = (
+            (est.gyro_healthy, "gyro sensor unhealthy"),
+            (est.accel_healthy, "accelerometer sensor unhealthy"),
+            (est.mag_healthy, "compass sensor unhealthy"),
+            (est.baro_healthy, "barometer sensor unhealthy"),
+            (est.attitude_valid, "attitude estimate invalid"),
+        )
+        for ok, why in checks:
+            if not ok:
+                return f"Arming denied: {why}"
+        needs_global = mode.needs_global_position or self._params.get_int("COM_ARM_WO_GPS") == 0
+        if needs_global and not (est.global_position_valid and est.gps_healthy):
+            return "Arming denied: no global position"
+        if mode in (FlightMode.POSCTL, FlightMode.OFFBOARD) and not est.local_position_valid:
+            return "Arming denied: no local position"
+        if mode.prevents_arming:
+            return f"Arming denied: {mode.label} mode prevents arming"
+        if mode is FlightMode.MISSION:
+            if self.mission.total == 0:
+                return "Arming denied: no valid mission"
+            max_d = self._params.get("MIS_DIST_1WP")
+            wp = self.mission.first_waypoint_ned(self._home_for(est))
+            home = self._home_for(est)
+            if max_d > 0.0 and wp is not None:
+                d = math.hypot(wp[0] - home[0], wp[1] - home[1])
+                if d > max_d:
+                    return f"Arming denied: first waypoint too far away ({d:.0f} m)"
+        if mode is FlightMode.OFFBOARD and not self.offboard.fresh(
+            now_us, self._params.get("COM_OF_LOSS_T")
+        ):
+            return "Arming denied: no offboard setpoints"
+        if mode.is_manual:
+            if not self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T")):
+                return "Arming denied: manual control lost"
+            thr = self.manual.sticks.throttle
+            if mode in (FlightMode.POSCTL, FlightMode.ALTCTL) and thr > 0.6:
+                return "Arming denied: throttle above center"
+            if mode not in (FlightMode.POSCTL, FlightMode.ALTCTL) and thr > 0.2:
+                return "Arming denied: high throttle"
+        return None
+
+    def _home_for(self, est: Estimate) -> Vec3:
+        """Home as it will be after arming (PX4 sets home at arming)."""
+        return est.pos_ned_m if est.global_position_valid else self.home_ned_m
+
+    def _arm(self, est: Estimate, now_us: int) -> None:
+        self.armed = True
+        self._taken_off = False
+        self._landed_since_us = now_us
+        if est.global_position_valid:
+            self._set_home(est.pos_ned_m, est.yaw_rad)
+        self._yaw = est.yaw_rad
+        self._activate(self.mode, est, now_us)
+        if self.mode is FlightMode.MISSION and self.mission.state != ACTIVE:
+            self._switch(FlightMode.LOITER, est, now_us)
+
+    def _disarm(self, reason: str) -> None:
+        self.armed = False
+        self._taken_off = False
+        self._outbox.append(StatusText(SEV_INFO, f"Disarmed by {reason}"))
+        self.mission.pause()
+        if self.mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.TAKEOFF, FlightMode.ORBIT):
+            self.mode = FlightMode.LOITER
+        self._goto = []
+        self._goto_targets = []
+        self._takeoff_leg = None
+        self._takeoff_z = NAN
+
+    def _set_home(self, ned: Vec3, yaw_rad: float) -> None:
+        self.home_ned_m = ned
+        self.home_yaw_rad = yaw_rad
+        self.home_valid = True
+
+    # ---- modes ----------------------------------------------------------------------------
+
+    def _limits(self, speed_m_s: float) -> MotionLimits:
+        s = speed_m_s if _finite(speed_m_s) else self._speed_override_m_s
+        return MotionLimits.from_params(self._params, s)
+
+    def _mode_refusal(self, mode: FlightMode, est: Estimate, now_us: int) -> str | None:
+        label = mode.label
+        if mode.needs_global_position and not est.global_position_valid:
+            return f"{label} mode denied: no global position"
+        if mode in (FlightMode.RTL, FlightMode.LAND) and not self.armed:
+            return f"{label} mode denied: vehicle not armed"
+        if mode is FlightMode.RTL and not self.home_valid:
+            return "Return mode denied: no home position"
+        if mode is FlightMode.MISSION and self.mission.total == 0:
+            return "Mission mode denied: no valid mission"
+        if mode is FlightMode.OFFBOARD:
+            if not self.offboard.fresh(now_us, self._params.get("COM_OF_LOSS_T")):
+                return "Offboard mode denied: no setpoints"
+            if self.offboard.needs_position() and not est.local_position_valid:
+                return "Offboard mode denied: no local position"
+        if mode.is_manual:
+            if not self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T")):
+                return f"{label} mode denied: no manual control"
+            if mode is FlightMode.POSCTL and not est.local_position_valid:
+                return "Position mode denied: no local position"
+        return None
+
+    def _request_mode(
+        self, mode: FlightMode, est: Estimate, now_us: int, restart: bool = False
+    ) -> CommandOutcome:
+        if mode is self.mode and not restart:
+            return CommandOutcome(ACCEPTED)
+        reason = self._mode_refusal(mode, est, now_us)
+        if reason is not None:
+            return self._reject(reason)
+        if mode is FlightMode.MISSION and self.armed:
+            refusal = self.mission.activate(est, now_us, self.home_ned_m, self.landed)
+            if refusal is not None:
+                return self._reject(refusal)
+            self._leave(self.mode)
+            self.mode = mode
+            return CommandOutcome(ACCEPTED)
+        self._switch(mode, est, now_us)
+        return CommandOutcome(ACCEPTED)
+
+    def _leave(self, old: FlightMode) -> None:
+        if old is FlightMode.MISSION:
+            self.mission.pause()
+        elif old is FlightMode.TAKEOFF:
+            self._takeoff_z = NAN
+            self._takeoff_yaw = NAN
+            self._takeoff_leg = None
+
+    def _switch(
+        self, mode: FlightMode, est: Estimate, now_us: int, text: str | None = None
+    ) -> None:
+        """Enter ``mode`` now (commands and failsafes); ``text`` is announced."""
+        if mode is not self.mode:
+            self._leave(self.mode)
+        self.mode = mode
+        if text is not None:
+            self._outbox.append(StatusText(SEV_WARNING, text))
+        self._activate(mode, est, now_us)
+
+    def _activate(self, mode: FlightMode, est: Estimate, now_us: int) -> None:
+        acc = self._params.get("MPC_ACC_HOR")
+        if mode is FlightMode.LOITER:
+            self._hold_pos = stopping_point(est, acc)
+            self._yaw = est.yaw_rad
+            self._goto = []
+            self._goto_targets = []
+        elif mode is FlightMode.TAKEOFF:
+            if self.armed:
+                if not _finite(self._takeoff_z):
+                    self._takeoff_z = self.home_ned_m[2] - self._params.get("MIS_TAKEOFF_ALT")
+                self._start_takeoff(est)
+        elif mode is FlightMode.MISSION:
+            if self.armed and self.mission.state != ACTIVE:
+                self._activate_mission_or_hold(est, now_us)
+        elif mode is FlightMode.RTL:
+            self._rtl = ReturnTask(est, self.home_ned_m, self._params, self._limits(NAN))
+        elif mode is FlightMode.LAND:
+            x, y, _ = stopping_point(est, acc)
+            self._land = LandDescent(x, y, est.yaw_rad)
+        elif mode.is_manual:
+            self._stick = StickTask(mode, self._params, est)
+
+    def _start_takeoff(self, est: Estimate) -> None:
+        x, y, z = est.pos_ned_m
+        target = (x, y, self._takeoff_z)
+        if z - self._takeoff_z <= self._params.get("NAV_MC_ALT_RAD"):
+            self._takeoff_leg = None  # already higher than the takeoff altitude
+            self._switch(FlightMode.LOITER, est, self._last_us, None)
+            self._outbox.append(StatusText(SEV_INFO, "Already higher than takeoff altitude"))
+            return
+        limits = self._limits(NAN).with_climb(self._params.get("MPC_TKO_SPEED"))
+        self._takeoff_leg = LegTracker((x, y, z), target, limits, 0.0, est)
+        self._yaw = self._takeoff_yaw if _finite(self._takeoff_yaw) else est.yaw_rad
+
+    def _start_goto(self, target: Vec3, est: Estimate, yaw_rad: float) -> None:
+        """Hold mode flying to ``target`` (DO_REPOSITION); from the ground, climb first."""
+        limits = self._limits(self._goto_speed_m_s)
+        here = est.pos_ned_m
+        self._yaw = yaw_rad if _finite(yaw_rad) else yaw_towards(here, target, est.yaw_rad)
+        if self.landed:
+            top = (here[0], here[1], min(target[2], here[2] - self._params.get("MIS_TAKEOFF_ALT")))
+            up = limits.with_climb(self._params.get("MPC_TKO_SPEED"))
+            self._goto = [LegTracker(here, top, up, 0.0, est)]
+            self._goto_targets = [top, target]
+        else:
+            self._goto = [LegTracker(here, target, limits, 0.0, est)]
+            self._goto_targets = [target]
+        self._goto_speed_limits = limits
+        self._hold_pos = target
+
+    def _run_hold(self, est: Estimate, dt_s: float, landed: bool) -> Setpoint:
+        if self._goto:
+            leg = self._goto[0]
+            sp = leg.step(est, dt_s, self._yaw)
+            p = est.pos_ned_m
+            end = leg.end
+            near = math.dist(p, end) < self._params.get("NAV_MC_ALT_RAD")
+            if leg.finished and near:
+                self._goto.pop(0)
+                self._goto_targets.pop(0)
+                if self._goto_targets:
+                    nxt = self._goto_targets[0]
+                    self._goto = [LegTracker(end, nxt, self._goto_speed_limits, 0.0, est)]
+                else:
+                    self._hold_pos = end
+            return sp
+        if landed:
+            return IDLE
+        return hold_setpoint(self._hold_pos, self._yaw)
+
+    def _run_mode(self, est: Estimate, now_us: int, dt_s: float, landed: bool) -> Setpoint:
+        mode = self.mode
+        if mode is FlightMode.LOITER:
+            return self._run_hold(est, dt_s, landed)
+        if mode is FlightMode.TAKEOFF:
+            leg = self._takeoff_leg
+            if leg is None:
+                return IDLE if landed else hold_setpoint(self._hold_pos, self._yaw)
+            sp = leg.step(est, dt_s, self._yaw)
+            if leg.finished and abs(est.pos_ned_m[2] - leg.end[2]) < self._params.get(
+                "NAV_MC_ALT_RAD"
+            ):
+                self._takeoff_leg = None
+                self._switch(FlightMode.LOITER, est, now_us)
+                self._hold_pos = leg.end
+            return sp
+        if mode is FlightMode.MISSION:
+            sp = self.mission.update(est, now_us, dt_s, self.home_ned_m, landed)
+            self._apply_mission_home(est)
+            return sp
+        if mode is FlightMode.RTL and self._rtl is not None:
+            return self._rtl.step(est, dt_s, now_us, landed)
+        if mode is FlightMode.LAND and self._land is not None:
+            return IDLE if landed else self._land.step(est, self._params, self.home_ned_m)
+        if mode is FlightMode.ORBIT and self._orbit is not None:
+            return self._orbit.step(est, dt_s)
+        if mode is FlightMode.OFFBOARD:
+            sp_off = self.offboard.setpoint
+            return sp_off if sp_off is not None else hold_setpoint(self._hold_pos, self._yaw)
+        if mode.is_manual and self._stick is not None:
+            fresh = self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T"))
+            if fresh:
+                sticks = self.manual.sticks
+            else:
+                climb_mode = mode in (FlightMode.POSCTL, FlightMode.ALTCTL)
+                sticks = Sticks(throttle=0.5 if climb_mode else 0.0)
+            return self._stick.step(sticks, est, dt_s, landed)
+        return IDLE if landed else hold_setpoint(self._hold_pos, self._yaw)
+
+    def _apply_mission_home(self, est: Estimate) -> None:
+        m = self.mission
+        if m.home_request_current:
+            m.home_request_current = False
+            if est.global_position_valid:
+                self._set_home(est.pos_ned_m, est.yaw_rad)
+        if m.home_request is not None:
+            lat, lon, alt = m.home_request
+            m.home_request = None
+            self._set_home(self._origin.to_ned(lat, lon, alt), self.home_yaw_rad)
+
+    # ---- failsafes ------------------------------------------------------------------------
+
+    def _fallback(self, action: str, est: Estimate, now_us: int, why: str) -> None:
+        """Switch for a failsafe: 'hold', 'return', 'land', 'disarm' (degrading as PX4)."""
+        if action == "disarm":
+            self._outbox.append(StatusText(SEV_CRITICAL, f"{why}: disarming"))
+            self._disarm("failsafe")
+            return
+        if action == "return" and est.global_position_valid and self.home_valid:
+            self._switch(FlightMode.RTL, est, now_us, f"{why}: returning")
+            return
+        if action in ("hold", "return") and est.global_position_valid:
+            self._switch(FlightMode.LOITER, est, now_us, f"{why}: holding position")
+            return
+        self._switch(FlightMode.LAND, est, now_us, f"{why}: landing")
+
+    def _offboard_loss_action(self, now_us: int) -> str:
+        act = self._params.get_int("COM_OBL_RC_ACT")
+        sticks = self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T"))
+        if act in (OBL_POSITION, OBL_ALTITUDE, OBL_MANUAL):
+            return "sticks" if sticks else "hold"
+        return {
+            OBL_RETURN: "return",
+            OBL_LAND: "land",
+            OBL_TERMINATE: "disarm",
+            OBL_DISARM: "disarm",
+        }.get(act, "hold")
+
+    def _check_failsafes(self, est: Estimate, now_us: int) -> None:
+        mode = self.mode
+        p = self._params
+        if mode is FlightMode.OFFBOARD and not self.offboard.fresh(now_us, p.get("COM_OF_LOSS_T")):
+            action = self._offboard_loss_action(now_us)
+            if action == "sticks":
+                target = {
+                    OBL_POSITION: FlightMode.POSCTL,
+                    OBL_ALTITUDE: FlightMode.ALTCTL,
+                }.get(p.get_int("COM_OBL_RC_ACT"), FlightMode.STABILIZED)
+                if target is FlightMode.POSCTL and not est.local_position_valid:
+                    target = FlightMode.ALTCTL
+                self._switch(target, est, now_us, f"Offboard lost: switching to {target.label}")
+            elif self.armed and not self.landed:
+                self._fallback(action, est, now_us, "Offboard lost")
+            else:
+                self._switch(FlightMode.LOITER, est, now_us, "Offboard lost: holding")
+            return
+        if not self.armed or self.landed:
+            return
+        if mode.is_manual and not self.manual.fresh(now_us, p.get("COM_RC_LOSS_T")):
+            act = p.get_int("NAV_RCL_ACT")
+            if act != RCL_DISABLED:
+                action = {
+                    RCL_HOLD: "hold",
+                    RCL_RETURN: "return",
+                    RCL_LAND: "land",
+                    RCL_TERMINATE: "disarm",
+                    RCL_DISARM: "disarm",
+                }.get(act, "hold")
+                self._fallback(action, est, now_us, "Manual control lost")
+            return
+        needs_pos = mode.needs_global_position or mode is FlightMode.POSCTL
+        pos_ok = est.local_position_valid and (
+            est.global_position_valid or not mode.needs_global_position
+        )
+        if needs_pos and not pos_ok:
+            self._switch(FlightMode.LAND, est, now_us, "Navigation failure: position lost, landing")
+
+    # ---- tick -----------------------------------------------------------------------------
+
+    def _wants_down(self, est: Estimate) -> bool:
+        sp = self.setpoint
+        if sp.mode is ControlMode.IDLE:
+            return True
+        if sp.mode in (ControlMode.ATTITUDE, ControlMode.RATES):
+            hover = self._params.get("MPC_THR_HOVER") if "MPC_THR_HOVER" in self._params else 0.5
+            return sp.thrust < LOW_THRUST_FRACTION * hover
+        vz = sp.vel_ned_m_s[2]
+        pz = sp.pos_ned_m[2]
+        return (_finite(vz) and vz > 0.1) or (_finite(pz) and pz - est.pos_ned_m[2] > 0.2)
+
+    def update(self, est: Estimate, now_us: int, collective_thrust_norm: float) -> Setpoint:
+        """One 50 Hz tick: land detector, failsafes, auto-disarm, then the active mode."""
+        dt_s = (
+            0.02 if self._last_us < 0 else min(max((now_us - self._last_us) * 1e-6, 0.0), DT_MAX_S)
+        )
+        self._last_us = now_us
+        self._est = est
+        if not self.home_valid and est.global_position_valid:
+            self._set_home(est.pos_ned_m, est.yaw_rad)
+        was_landed = self.land_detector.landed
+        landed = self.land_detector.update(
+            est, dt_s, collective_thrust_norm, self.armed, self._wants_down(est)
+        )
+        if self.armed and was_landed != landed:
+            if landed:
+                self._landed_since_us = now_us
+                self._outbox.append(StatusText(SEV_INFO, "Landing detected"))
+            else:
+                self._taken_off = True
+                self._outbox.append(StatusText(SEV_INFO, "Takeoff detected"))
+        self._check_failsafes(est, now_us)
+        if self.armed and landed:
+            p = self._params
+            delay_s = p.get("COM_DISARM_LAND") if self._taken_off else p.get("COM_DISARM_PRFLT")
+            if delay_s > 0.0 and now_us - self._landed_since_us >= delay_s * 1e6:
+                self._disarm("landing" if self._taken_off else "auto preflight disarming")
+        if not self.armed:
+            self.setpoint = IDLE
+            return IDLE
+        sp = self._run_mode(est, now_us, dt_s, landed)
+        self.setpoint = sp
+        return sp
+
+
+__all__ = [
+    "LANDED_IN_AIR",
+    "LANDED_LANDING",
+    "LANDED_ON_GROUND",
+    "LANDED_TAKEOFF",
+    "MAV_STATE_ACTIVE",
+    "MAV_STATE_STANDBY",
+    "CommandOutcome",
+    "Commander",
+    "ItemReached",
+    "Outbound",
+    "StatusText",
+]
