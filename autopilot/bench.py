@@ -30,8 +30,9 @@ TARGET_WITH_CLIENT = 50.0
 _FLIGHT_RE = re.compile(r"flight: ([0-9.]+) s sim in ([0-9.]+) s wall")
 
 
-def standard_mission(path: Path, legs: int = 5, leg_m: float = 240.0, spacing_m: float = 30.0,
-                     alt_m: float = 20.0) -> Path:
+def standard_mission(
+    path: Path, legs: int = 5, leg_m: float = 240.0, spacing_m: float = 30.0, alt_m: float = 20.0
+) -> Path:
     """Write the benchmark's QGC .plan: take-off, a lawnmower (~1.3 km at 5 m/s), RTL.
 
     Five 240 m legs 30 m apart is 5*240 + 4*30 = 1320 m of track: ~265 s at 5 m/s, plus
@@ -41,21 +42,37 @@ def standard_mission(path: Path, legs: int = 5, leg_m: float = 240.0, spacing_m:
     items: list[dict[str, object]] = []
 
     def add(cmd: int, frame: int, p: list[float | None]) -> None:
-        items.append({"type": "SimpleItem", "autoContinue": True, "command": cmd,
-                      "doJumpId": len(items) + 1, "frame": frame, "params": p})
+        items.append(
+            {
+                "type": "SimpleItem",
+                "autoContinue": True,
+                "command": cmd,
+                "doJumpId": len(items) + 1,
+                "frame": frame,
+                "params": p,
+            }
+        )
 
     add(22, 3, [0, 0, 0, None, home.lat_deg, home.lon_deg, alt_m])
     for i in range(legs):
         e = i * spacing_m
-        for n in ((20.0, 20.0 + leg_m) if i % 2 == 0 else (20.0 + leg_m, 20.0)):
+        for n in (20.0, 20.0 + leg_m) if i % 2 == 0 else (20.0 + leg_m, 20.0):
             lat, lon, _ = home.to_geodetic(n, e, 0.0)
             add(16, 3, [0, 0, 0, None, lat, lon, alt_m])
     add(20, 2, [0, 0, 0, 0, 0, 0, 0])
     plan = {
-        "fileType": "Plan", "version": 1, "groundStation": "hexsitl",
-        "mission": {"version": 2, "firmwareType": 12, "vehicleType": 2, "cruiseSpeed": 5,
-                    "hoverSpeed": 5, "items": items,
-                    "plannedHomePosition": [home.lat_deg, home.lon_deg, home.alt_m]},
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "hexsitl",
+        "mission": {
+            "version": 2,
+            "firmwareType": 12,
+            "vehicleType": 2,
+            "cruiseSpeed": 5,
+            "hoverSpeed": 5,
+            "items": items,
+            "plannedHomePosition": [home.lat_deg, home.lon_deg, home.alt_m],
+        },
         "geoFence": {"version": 2, "polygons": [], "circles": []},
         "rallyPoints": {"version": 2, "points": []},
     }
@@ -70,9 +87,25 @@ def _free_udp_port() -> int:
 
 
 def _vehicle_cmd(plan: Path, api_port: int, extra: list[str]) -> list[str]:
-    return [sys.executable, "-m", "autopilot.cli", "run", "--speedup", "max", "--mission",
-            str(plan), "--api-port", str(api_port), "--api-local-port", "0", "--no-gcs-link",
-            "--exit-on-land", "--exit-after", "900", *extra]
+    return [
+        sys.executable,
+        "-m",
+        "autopilot.cli",
+        "run",
+        "--speedup",
+        "max",
+        "--mission",
+        str(plan),
+        "--api-port",
+        str(api_port),
+        "--api-local-port",
+        "0",
+        "--no-gcs-link",
+        "--exit-on-land",
+        "--exit-after",
+        "900",
+        *extra,
+    ]
 
 
 def _flight_factor(stdout: str) -> float:
@@ -84,8 +117,13 @@ def _flight_factor(stdout: str) -> float:
 
 
 def run_headless(plan: Path) -> float:
-    proc = subprocess.run(_vehicle_cmd(plan, _free_udp_port(), ["--auto-start"]),
-                          capture_output=True, text=True, timeout=900, check=False)
+    proc = subprocess.run(
+        _vehicle_cmd(plan, _free_udp_port(), ["--auto-start"]),
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"headless run failed: {proc.stderr[-2000:]}")
     return _flight_factor(proc.stdout)
@@ -94,15 +132,18 @@ def run_headless(plan: Path) -> float:
 async def _mavsdk_flight(url: str, plan: Path) -> None:
     from gcs_scripts import fly_plan
 
-    rc = await fly_plan.fly(url, plan, timeout_s=60.0, rtl=False, quiet=True)
+    fly_plan.quiet_mavsdk_log()
+    opts = fly_plan.FlyOptions(plan=plan, url=url, timeout_s=30.0, rtl=False)
+    rc = await fly_plan.run(opts, say=lambda line: None, err=lambda line: print(line))
     if rc != 0:
         raise RuntimeError("MAVSDK flight failed")
 
 
 def run_with_client(plan: Path) -> float:
     port = _free_udp_port()
-    proc = subprocess.Popen(_vehicle_cmd(plan, port, []), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        _vehicle_cmd(plan, port, []), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
         asyncio.run(_mavsdk_flight(f"udpin://127.0.0.1:{port}", plan))
         out, err = proc.communicate(timeout=120)
@@ -123,9 +164,19 @@ def startup_times(plan: Path) -> tuple[float, float]:
     sock.settimeout(10.0)
     t0 = time.monotonic()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "autopilot.cli", "run", "--api-port", str(port),
-         "--api-local-port", "0", "--no-gcs-link"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        [
+            sys.executable,
+            "-m",
+            "autopilot.cli",
+            "run",
+            "--api-port",
+            str(port),
+            "--api-local-port",
+            "0",
+            "--no-gcs-link",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
     )
     try:
         from pymavlink.dialects.v20 import common as mav
@@ -150,16 +201,22 @@ def startup_times(plan: Path) -> tuple[float, float]:
 
 
 async def _wait_health(url: str) -> float:
-    from mavsdk.asyncio import Mavsdk, TelemetryAsync  # type: ignore[attr-defined]
+    from mavsdk.asyncio import Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+    from mavsdk.component_type import ComponentType
 
-    m = Mavsdk()
-    await m.add_any_connection(url)
-    drone = await m.first_autopilot(timeout_s=10.0)
-    telem = TelemetryAsync(drone)
-    async for ok in telem.health_all_ok():
-        if ok:
-            return time.monotonic()
-    return math.nan
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        await m.add_any_connection(url)
+        drone = await m.first_autopilot(timeout_s=10.0)
+        if drone is None:
+            return math.nan
+        telem = TelemetryAsync(drone)
+        while not await telem.health_all_ok():
+            await asyncio.sleep(0.01)
+        return time.monotonic()
+    finally:
+        m.destroy()
 
 
 def bench_speed(runs: int = 3, as_json: bool = False, with_client: bool = True) -> int:
@@ -183,15 +240,19 @@ def bench_speed(runs: int = 3, as_json: bool = False, with_client: bool = True) 
         print(json.dumps(result, indent=2))
         return 0
     print(f"hexsitl bench speed ({runs} runs each, medians)")
-    print(f"  (a) headless, lockstep:       {result['headless_rtf_median']:7.1f}x real time "
-          f"(target {TARGET_HEADLESS:.0f}x, ratio {result['headless_rtf_median'] / TARGET_HEADLESS:.2f})"
-          f"  runs: {', '.join(f'{x:.1f}' for x in headless)}")
+    print(
+        f"  (a) headless, lockstep:       {result['headless_rtf_median']:7.1f}x real time "
+        f"(target {TARGET_HEADLESS:.0f}x, ratio {result['headless_rtf_median'] / TARGET_HEADLESS:.2f})"
+        f"  runs: {', '.join(f'{x:.1f}' for x in headless)}"
+    )
     if client:
         c = result["client_rtf_median"]
         assert isinstance(c, float)
-        print(f"  (b) MAVSDK client attached:   {c:7.1f}x real time "
-              f"(target {TARGET_WITH_CLIENT:.0f}x, ratio {c / TARGET_WITH_CLIENT:.2f})"
-              f"  runs: {', '.join(f'{x:.1f}' for x in client)}")
+        print(
+            f"  (b) MAVSDK client attached:   {c:7.1f}x real time "
+            f"(target {TARGET_WITH_CLIENT:.0f}x, ratio {c / TARGET_WITH_CLIENT:.2f})"
+            f"  runs: {', '.join(f'{x:.1f}' for x in client)}"
+        )
     print(f"  start-up to first HEARTBEAT:  {result['first_heartbeat_s_median']:.3f} s")
     print(f"  start-up to health all OK:    {result['health_ok_s_median']:.3f} s")
     return 0

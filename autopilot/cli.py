@@ -54,7 +54,8 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--exit-after", type=float, default=None, metavar="S", help="stop after S sim s")
     p.add_argument("--exit-on-land", action="store_true", help="stop once landed and disarmed")
     p.add_argument(
-        "--auto-start", action="store_true",
+        "--auto-start",
+        action="store_true",
         help="arm and start the stored mission once arming checks pass (headless runs)",
     )
     p.add_argument("--api-port", type=int, default=None, help="remote port of the API link")
@@ -110,7 +111,10 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         except ValueError as exc:
             raise ConfigError(f"--vehicle: {exc}") from None
     cfg = VehicleConfig(
-        instance=args.instance, home=home, vehicle=vp, seed=args.seed,
+        instance=args.instance,
+        home=home,
+        vehicle=vp,
+        seed=args.seed,
         auto_start=args.auto_start,
     )
     vehicle = Vehicle(cfg, store)

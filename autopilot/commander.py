@@ -133,6 +133,7 @@ class Commander:
         self.home_ned_m: Vec3 = (0.0, 0.0, 0.0)
         self.home_yaw_rad = 0.0
         self._outbox: list[Outbound] = []
+        self._peer_us: int | None = None
         self._est: Estimate | None = None
         self._last_us = -1
         self._landed_since_us = 0
@@ -283,14 +284,26 @@ class Commander:
 
     # ---- vehicle messages -----------------------------------------------------------------
 
+    def set_peer_time(self, wall_us: int) -> None:
+        """Wall time for timeouts that wait on a ground station (offboard, manual sticks).
+
+        Peers stream on the wall clock, so at a speed-up their setpoints arrive further
+        apart in sim time; judging their freshness on the wall clock keeps `--speedup N`
+        from tripping COM_OF_LOSS_T / COM_RC_LOSS_T. Without it (pure tests), sim time.
+        """
+        self._peer_us = wall_us
+
+    def _peer_now(self, now_us: int) -> int:
+        return now_us if self._peer_us is None else self._peer_us
+
     def on_vehicle_message(self, msg: object, est: Estimate, now_us: int) -> None:
         """Offboard setpoints and MANUAL_CONTROL; anything else is ignored."""
         get_type = getattr(msg, "get_type", None)
         kind = get_type() if callable(get_type) else None
         if kind == "MANUAL_CONTROL":
-            self.manual.on_message(msg, now_us)
+            self.manual.on_message(msg, self._peer_now(now_us))
         else:
-            self.offboard.on_message(msg, est, now_us, self.home_ned_m)
+            self.offboard.on_message(msg, est, self._peer_now(now_us), self.home_ned_m)
 
     # ---- commands -------------------------------------------------------------------------
 
@@ -612,11 +625,11 @@ class Commander:
                 if d > max_d:
                     return f"Arming denied: first waypoint too far away ({d:.0f} m)"
         if mode is FlightMode.OFFBOARD and not self.offboard.fresh(
-            now_us, self._params.get("COM_OF_LOSS_T")
+            self._peer_now(now_us), self._params.get("COM_OF_LOSS_T")
         ):
             return "Arming denied: no offboard setpoints"
         if mode.is_manual:
-            if not self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T")):
+            if not self.manual.fresh(self._peer_now(now_us), self._params.get("COM_RC_LOSS_T")):
                 return "Arming denied: manual control lost"
             thr = self.manual.sticks.throttle
             if mode in (FlightMode.POSCTL, FlightMode.ALTCTL) and thr > 0.6:
@@ -674,12 +687,12 @@ class Commander:
         if mode is FlightMode.MISSION and self.mission.total == 0:
             return "Mission mode denied: no valid mission"
         if mode is FlightMode.OFFBOARD:
-            if not self.offboard.fresh(now_us, self._params.get("COM_OF_LOSS_T")):
+            if not self.offboard.fresh(self._peer_now(now_us), self._params.get("COM_OF_LOSS_T")):
                 return "Offboard mode denied: no setpoints"
             if self.offboard.needs_position() and not est.local_position_valid:
                 return "Offboard mode denied: no local position"
         if mode.is_manual:
-            if not self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T")):
+            if not self.manual.fresh(self._peer_now(now_us), self._params.get("COM_RC_LOSS_T")):
                 return f"{label} mode denied: no manual control"
             if mode is FlightMode.POSCTL and not est.local_position_valid:
                 return "Position mode denied: no local position"
@@ -823,7 +836,7 @@ class Commander:
             sp_off = self.offboard.setpoint
             return sp_off if sp_off is not None else hold_setpoint(self._hold_pos, self._yaw)
         if mode.is_manual and self._stick is not None:
-            fresh = self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T"))
+            fresh = self.manual.fresh(self._peer_now(now_us), self._params.get("COM_RC_LOSS_T"))
             if fresh:
                 sticks = self.manual.sticks
             else:
@@ -861,7 +874,7 @@ class Commander:
 
     def _offboard_loss_action(self, now_us: int) -> str:
         act = self._params.get_int("COM_OBL_RC_ACT")
-        sticks = self.manual.fresh(now_us, self._params.get("COM_RC_LOSS_T"))
+        sticks = self.manual.fresh(self._peer_now(now_us), self._params.get("COM_RC_LOSS_T"))
         if act in (OBL_POSITION, OBL_ALTITUDE, OBL_MANUAL):
             return "sticks" if sticks else "hold"
         return {
@@ -874,7 +887,9 @@ class Commander:
     def _check_failsafes(self, est: Estimate, now_us: int) -> None:
         mode = self.mode
         p = self._params
-        if mode is FlightMode.OFFBOARD and not self.offboard.fresh(now_us, p.get("COM_OF_LOSS_T")):
+        if mode is FlightMode.OFFBOARD and not self.offboard.fresh(
+            self._peer_now(now_us), p.get("COM_OF_LOSS_T")
+        ):
             action = self._offboard_loss_action(now_us)
             if action == "sticks":
                 target = {
@@ -891,7 +906,7 @@ class Commander:
             return
         if not self.armed or self.landed:
             return
-        if mode.is_manual and not self.manual.fresh(now_us, p.get("COM_RC_LOSS_T")):
+        if mode.is_manual and not self.manual.fresh(self._peer_now(now_us), p.get("COM_RC_LOSS_T")):
             act = p.get_int("NAV_RCL_ACT")
             if act != RCL_DISABLED:
                 action = {

@@ -99,30 +99,73 @@ def load_plan(path: Path) -> dict[int, tuple[MissionItem, ...]]:
     geo = data.get("geoFence", {})
     for poly in geo.get("polygons", []):
         pts = poly.get("polygon", [])
-        cmd = CMD_FENCE_POLYGON_INCLUSION if poly.get("inclusion", True) else (
-            CMD_FENCE_POLYGON_EXCLUSION
+        cmd = (
+            CMD_FENCE_POLYGON_INCLUSION
+            if poly.get("inclusion", True)
+            else (CMD_FENCE_POLYGON_EXCLUSION)
         )
         for lat, lon in pts:
             fence.append(
-                MissionItem(len(fence), MAV_FRAME_GLOBAL, cmd, 0, 1, float(len(pts)), 0, 0, 0,
-                            _degE7(lat), _degE7(lon), 0.0, MISSION_TYPE_FENCE)
+                MissionItem(
+                    len(fence),
+                    MAV_FRAME_GLOBAL,
+                    cmd,
+                    0,
+                    1,
+                    float(len(pts)),
+                    0,
+                    0,
+                    0,
+                    _degE7(lat),
+                    _degE7(lon),
+                    0.0,
+                    MISSION_TYPE_FENCE,
+                )
             )
     for circ in geo.get("circles", []):
         c = circ.get("circle", {})
         lat, lon = c.get("center", [0.0, 0.0])
-        cmd = CMD_FENCE_CIRCLE_INCLUSION if circ.get("inclusion", True) else (
-            CMD_FENCE_CIRCLE_EXCLUSION
+        cmd = (
+            CMD_FENCE_CIRCLE_INCLUSION
+            if circ.get("inclusion", True)
+            else (CMD_FENCE_CIRCLE_EXCLUSION)
         )
         fence.append(
-            MissionItem(len(fence), MAV_FRAME_GLOBAL, cmd, 0, 1, float(c.get("radius", 0.0)), 0,
-                        0, 0, _degE7(lat), _degE7(lon), 0.0, MISSION_TYPE_FENCE)
+            MissionItem(
+                len(fence),
+                MAV_FRAME_GLOBAL,
+                cmd,
+                0,
+                1,
+                float(c.get("radius", 0.0)),
+                0,
+                0,
+                0,
+                _degE7(lat),
+                _degE7(lon),
+                0.0,
+                MISSION_TYPE_FENCE,
+            )
         )
     rally: list[MissionItem] = []
     for pt in data.get("rallyPoints", {}).get("points", []):
         lat, lon, alt = pt
         rally.append(
-            MissionItem(len(rally), MAV_FRAME_GLOBAL_RELATIVE_ALT, CMD_RALLY_POINT, 0, 1, 0, 0, 0,
-                        0, _degE7(lat), _degE7(lon), float(alt), MISSION_TYPE_RALLY)
+            MissionItem(
+                len(rally),
+                MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                CMD_RALLY_POINT,
+                0,
+                1,
+                0,
+                0,
+                0,
+                0,
+                _degE7(lat),
+                _degE7(lon),
+                float(alt),
+                MISSION_TYPE_RALLY,
+            )
         )
     return {
         MISSION_TYPE_MISSION: tuple(items),

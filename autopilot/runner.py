@@ -106,14 +106,13 @@ class Runner:
         )
         if o.gcs_link:
             self.links.append(
-                await UdpLink.open(
-                    LinkAddress(o.host, o.gcs_local_port, o.host, o.gcs_remote_port)
-                )
+                await UdpLink.open(LinkAddress(o.host, o.gcs_local_port, o.host, o.gcs_remote_port))
             )
 
     def _service_links(self) -> None:
         v = self.vehicle
         wall = _wall_us()
+        v.set_wall_time(wall)
         for i, link in enumerate(self.links):
             inbox = link.inbox
             while inbox:

@@ -84,7 +84,7 @@ class Vehicle:
         self.params.set("MAV_SYS_ID", config.sysid)
         self.clock = SimClock()
         seeds = np.random.SeedSequence(config.seed)
-        sensor_seed, = seeds.spawn(1)
+        (sensor_seed,) = seeds.spawn(1)
         self.sensors = SensorSuite(config.sensors, config.home, np.random.default_rng(sensor_seed))
         self.plant: PlantState = initial_state(config.vehicle)
         self.duty: tuple[float, ...] = NO_DUTY
@@ -210,8 +210,13 @@ class Vehicle:
         for link in self.links:
             link.set_frame_sink(sink)
 
+    def set_wall_time(self, wall_us: int) -> None:
+        """The runner's wall clock, for timeouts that wait on a peer (see Commander)."""
+        self.commander.set_peer_time(wall_us)
+
     def receive(self, link_index: int, data: bytes, wall_us: int) -> None:
         """Feed one datagram from a link and act on what it asked for."""
+        self.commander.set_peer_time(wall_us)
         link = self.links[link_index]
         for ev in link.receive(data, self.clock.now_us, wall_us):
             self._handle_event(link, ev)
