@@ -225,15 +225,19 @@ def bench_speed(runs: int = 3, as_json: bool = False, with_client: bool = True) 
         headless = [run_headless(plan) for _ in range(runs)]
         client = [run_with_client(plan) for _ in range(runs)] if with_client else []
         starts = [startup_times(plan) for _ in range(runs)]
-    result = {
-        "headless_rtf_median": statistics.median(headless),
+    h_med = statistics.median(headless)
+    c_med = statistics.median(client) if client else None
+    hb_med = statistics.median(s[0] for s in starts)
+    ok_med = statistics.median(s[1] for s in starts)
+    result: dict[str, object] = {
+        "headless_rtf_median": h_med,
         "headless_rtf_runs": headless,
         "headless_target": TARGET_HEADLESS,
-        "client_rtf_median": statistics.median(client) if client else None,
+        "client_rtf_median": c_med,
         "client_rtf_runs": client,
         "client_target": TARGET_WITH_CLIENT,
-        "first_heartbeat_s_median": statistics.median(s[0] for s in starts),
-        "health_ok_s_median": statistics.median(s[1] for s in starts),
+        "first_heartbeat_s_median": hb_med,
+        "health_ok_s_median": ok_med,
         "runs": runs,
     }
     if as_json:
@@ -241,18 +245,16 @@ def bench_speed(runs: int = 3, as_json: bool = False, with_client: bool = True) 
         return 0
     print(f"hexsitl bench speed ({runs} runs each, medians)")
     print(
-        f"  (a) headless, lockstep:       {result['headless_rtf_median']:7.1f}x real time "
-        f"(target {TARGET_HEADLESS:.0f}x, ratio {result['headless_rtf_median'] / TARGET_HEADLESS:.2f})"
+        f"  (a) headless, lockstep:       {h_med:7.1f}x real time "
+        f"(target {TARGET_HEADLESS:.0f}x, ratio {h_med / TARGET_HEADLESS:.2f})"
         f"  runs: {', '.join(f'{x:.1f}' for x in headless)}"
     )
-    if client:
-        c = result["client_rtf_median"]
-        assert isinstance(c, float)
+    if c_med is not None:
         print(
-            f"  (b) MAVSDK client attached:   {c:7.1f}x real time "
-            f"(target {TARGET_WITH_CLIENT:.0f}x, ratio {c / TARGET_WITH_CLIENT:.2f})"
+            f"  (b) MAVSDK client attached:   {c_med:7.1f}x real time "
+            f"(target {TARGET_WITH_CLIENT:.0f}x, ratio {c_med / TARGET_WITH_CLIENT:.2f})"
             f"  runs: {', '.join(f'{x:.1f}' for x in client)}"
         )
-    print(f"  start-up to first HEARTBEAT:  {result['first_heartbeat_s_median']:.3f} s")
-    print(f"  start-up to health all OK:    {result['health_ok_s_median']:.3f} s")
+    print(f"  start-up to first HEARTBEAT:  {hb_med:.3f} s")
+    print(f"  start-up to health all OK:    {ok_med:.3f} s")
     return 0

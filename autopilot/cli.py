@@ -154,8 +154,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         exit_after_s=args.exit_after,
         exit_on_land=args.exit_on_land,
         log_dir=args.log_dir,
+        api_remote_port=ports["api_remote_port"],
+        api_local_port=ports["api_local_port"],
+        gcs_remote_port=ports["gcs_remote_port"],
+        gcs_local_port=ports["gcs_local_port"],
         gcs_link=not args.no_gcs_link,
-        **ports,
     )
     run_blocking(vehicle, opts)
     return 0

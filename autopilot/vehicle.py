@@ -19,6 +19,7 @@ import numpy as np
 
 from autopilot.clock import US_PER_S, RateDivider, SimClock
 from autopilot.commander import Commander
+from autopilot.commander_events import ItemReached, StatusText
 from autopilot.control.cascade import ControlCascade
 from autopilot.estimate import Estimate
 from autopilot.estimator import TruthAnchoredEstimator
@@ -259,11 +260,10 @@ class Vehicle:
 
     def _flush_commander_outbox(self) -> None:
         for item in self.commander.drain_outbox():
-            kind = type(item).__name__
-            if kind == "StatusText":
-                self.broadcast_statustext(item.severity, item.text)  # type: ignore[attr-defined]
-            elif kind == "ItemReached":
-                msg = self.telemetry.mission_item_reached(item.seq)  # type: ignore[attr-defined]
+            if isinstance(item, StatusText):
+                self.broadcast_statustext(item.severity, item.text)
+            elif isinstance(item, ItemReached):
+                msg = self.telemetry.mission_item_reached(item.seq)
                 for link in self.links:
                     link.send(msg)
 
