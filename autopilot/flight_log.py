@@ -20,15 +20,33 @@ if TYPE_CHECKING:
 
 COLUMNS: tuple[str, ...] = (
     "time_s",
-    "n_m", "e_m", "d_m",
-    "vn_m_s", "ve_m_s", "vd_m_s",
-    "roll_rad", "pitch_rad", "yaw_rad",
-    "est_n_m", "est_e_m", "est_d_m",
-    "sp_n_m", "sp_e_m", "sp_d_m",
-    "rotor1_rad_s", "rotor2_rad_s", "rotor3_rad_s",
-    "rotor4_rad_s", "rotor5_rad_s", "rotor6_rad_s",
-    "battery_v", "battery_a",
-    "custom_mode", "armed", "mission_seq", "on_ground",
+    "n_m",
+    "e_m",
+    "d_m",
+    "vn_m_s",
+    "ve_m_s",
+    "vd_m_s",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "est_n_m",
+    "est_e_m",
+    "est_d_m",
+    "sp_n_m",
+    "sp_e_m",
+    "sp_d_m",
+    "rotor1_rad_s",
+    "rotor2_rad_s",
+    "rotor3_rad_s",
+    "rotor4_rad_s",
+    "rotor5_rad_s",
+    "rotor6_rad_s",
+    "battery_v",
+    "battery_a",
+    "custom_mode",
+    "armed",
+    "mission_seq",
+    "on_ground",
 )
 
 
@@ -45,10 +63,23 @@ class FlightLog:
         roll, pitch, yaw = euler_from_quat(s.quat_wxyz)
         c = v.commander
         self.rows.append(
-            (now_us * 1e-6, *s.pos_ned_m, *s.vel_ned_m_s, roll, pitch, yaw, *est.pos_ned_m,
-             *sp, *s.rotor_rad_s, s.battery_voltage_v, s.battery_current_a,
-             float(c.custom_mode), 1.0 if c.armed else 0.0, float(c.mission_seq_current),
-             1.0 if s.on_ground else 0.0)
+            (
+                now_us * 1e-6,
+                *s.pos_ned_m,
+                *s.vel_ned_m_s,
+                roll,
+                pitch,
+                yaw,
+                *est.pos_ned_m,
+                *sp,
+                *s.rotor_rad_s,
+                s.battery_voltage_v,
+                s.battery_current_a,
+                float(c.custom_mode),
+                1.0 if c.armed else 0.0,
+                float(c.mission_seq_current),
+                1.0 if s.on_ground else 0.0,
+            )
         )
 
     def as_array(self) -> np.ndarray:
@@ -65,8 +96,9 @@ class FlightLog:
         path = directory / "flight_log.npz"
         np.savez_compressed(path, data=arr, columns=np.array(COLUMNS))
         header = ",".join(COLUMNS)
-        np.savetxt(directory / "flight_log.csv", arr, delimiter=",", header=header, comments="",
-                   fmt="%.6g")
+        np.savetxt(
+            directory / "flight_log.csv", arr, delimiter=",", header=header, comments="", fmt="%.6g"
+        )
         return path
 
 

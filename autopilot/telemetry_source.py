@@ -53,7 +53,7 @@ CAPABILITIES = (
 def _sw_version() -> int:
     """PX4-style flight_sw_version: major<<24 | minor<<16 | patch<<8 | FIRMWARE_VERSION_TYPE."""
     parts = [int(p) for p in __version__.split(".")[:3]]
-    major, minor, patch = (parts + [0, 0, 0])[:3]
+    major, minor, patch = [*parts, 0, 0, 0][:3]
     return (major << 24) | (minor << 16) | (patch << 8) | mav.FIRMWARE_VERSION_TYPE_DEV
 
 
@@ -104,15 +104,29 @@ class VehicleTelemetry:
     def heartbeat(self, sim_us: int) -> mav.MAVLink_message:
         c = self.v.commander
         return mav.MAVLink_heartbeat_message(
-            mav.MAV_TYPE_HEXAROTOR, mav.MAV_AUTOPILOT_PX4, c.base_mode, c.custom_mode,
-            c.system_status, 3,
+            mav.MAV_TYPE_HEXAROTOR,
+            mav.MAV_AUTOPILOT_PX4,
+            c.base_mode,
+            c.custom_mode,
+            c.system_status,
+            3,
         )
 
     def autopilot_version(self, sim_us: int) -> mav.MAVLink_message:
         uid = 0x4845_5853_0000_0000 | self.v.config.sysid  # "HEXS" + sysid: unique per instance
         return mav.MAVLink_autopilot_version_message(
-            CAPABILITIES, _sw_version(), 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x4858,
-            uid, [0] * 18,
+            CAPABILITIES,
+            _sw_version(),
+            0,
+            0,
+            0,
+            [0] * 8,
+            [0] * 8,
+            [0] * 8,
+            0x1209,
+            0x4858,
+            uid,
+            [0] * 18,
         )
 
     def system_time(self, sim_us: int) -> mav.MAVLink_message:
@@ -124,9 +138,20 @@ class VehicleTelemetry:
         est = self.v.estimate
         c = self.v.commander
         present = (
-            SENSOR_GYRO | SENSOR_ACCEL | SENSOR_MAG | SENSOR_BARO | SENSOR_GPS | SENSOR_ANGULAR_RATE
-            | SENSOR_ATTITUDE | SENSOR_YAW | SENSOR_Z | SENSOR_XY | SENSOR_MOTORS | SENSOR_AHRS
-            | SENSOR_BATTERY | SENSOR_PREARM
+            SENSOR_GYRO
+            | SENSOR_ACCEL
+            | SENSOR_MAG
+            | SENSOR_BARO
+            | SENSOR_GPS
+            | SENSOR_ANGULAR_RATE
+            | SENSOR_ATTITUDE
+            | SENSOR_YAW
+            | SENSOR_Z
+            | SENSOR_XY
+            | SENSOR_MOTORS
+            | SENSOR_AHRS
+            | SENSOR_BATTERY
+            | SENSOR_PREARM
         )
         enabled = present
         healthy = SENSOR_ANGULAR_RATE | SENSOR_ATTITUDE | SENSOR_YAW | SENSOR_Z | SENSOR_MOTORS
@@ -159,9 +184,22 @@ class VehicleTelemetry:
         present, enabled, healthy = self.sensor_bits()
         s = self.v.plant
         return mav.MAVLink_sys_status_message(
-            present, enabled, healthy, 200, round(s.battery_voltage_v * 1000),
-            round(s.battery_current_a * 100), round(self.battery_remaining_frac() * 100),
-            0, 0, 0, 0, 0, 0, 0, 0, 0,
+            present,
+            enabled,
+            healthy,
+            200,
+            round(s.battery_voltage_v * 1000),
+            round(s.battery_current_a * 100),
+            round(self.battery_remaining_frac() * 100),
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
         )
 
     def battery_status(self, sim_us: int) -> mav.MAVLink_message:
@@ -172,10 +210,22 @@ class VehicleTelemetry:
         remaining = self.battery_remaining_frac()
         consumed_mah = round(s.charge_used_c / 3.6)
         return mav.MAVLink_battery_status_message(
-            0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_LIPO, 2500, voltages[:10],
-            round(s.battery_current_a * 100), consumed_mah, -1, round(remaining * 100), 0,
-            mav.MAV_BATTERY_CHARGE_STATE_OK if remaining > 0.15 else mav.MAV_BATTERY_CHARGE_STATE_LOW,
-            [0, 0, 0, 0], 0, 0,
+            0,
+            mav.MAV_BATTERY_FUNCTION_ALL,
+            mav.MAV_BATTERY_TYPE_LIPO,
+            2500,
+            voltages[:10],
+            round(s.battery_current_a * 100),
+            consumed_mah,
+            -1,
+            round(remaining * 100),
+            0,
+            mav.MAV_BATTERY_CHARGE_STATE_OK
+            if remaining > self.v.params.get("BAT_LOW_THR")
+            else mav.MAV_BATTERY_CHARGE_STATE_LOW,
+            [0, 0, 0, 0],
+            0,
+            0,
         )
 
     # ------------------------------------------------------------- position
@@ -190,8 +240,14 @@ class VehicleTelemetry:
         vn, ve, vd = est.vel_ned_m_s
         hdg = math.degrees(est.yaw_rad) % 360.0
         return mav.MAVLink_global_position_int_message(
-            sim_us // 1000 & 0xFFFFFFFF, round(lat * 1e7), round(lon * 1e7), round(alt * 1000),
-            round(rel * 1000), round(vn * 100), round(ve * 100), round(vd * 100),
+            sim_us // 1000 & 0xFFFFFFFF,
+            round(lat * 1e7),
+            round(lon * 1e7),
+            round(alt * 1000),
+            round(rel * 1000),
+            round(vn * 100),
+            round(ve * 100),
+            round(vd * 100),
             round(hdg * 100) % 36000,
         )
 
@@ -205,9 +261,18 @@ class VehicleTelemetry:
         est = self.v.estimate
         nan21 = [math.nan] * 21
         return mav.MAVLink_odometry_message(
-            sim_us, mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_BODY_FRD, *est.pos_ned_m,
-            list(est.quat_wxyz), *self._vel_body(), *est.rates_body_rad_s, nan21, nan21, 0,
-            mav.MAV_ESTIMATOR_TYPE_NAIVE, 100,
+            sim_us,
+            mav.MAV_FRAME_LOCAL_NED,
+            mav.MAV_FRAME_BODY_FRD,
+            *est.pos_ned_m,
+            list(est.quat_wxyz),
+            *self._vel_body(),
+            *est.rates_body_rad_s,
+            nan21,
+            nan21,
+            0,
+            mav.MAV_ESTIMATOR_TYPE_NAIVE,
+            100,
         )
 
     def _vel_body(self) -> tuple[float, float, float]:
@@ -234,18 +299,42 @@ class VehicleTelemetry:
         fix = self.v.gnss
         if fix is None:
             return mav.MAVLink_gps_raw_int_message(
-                sim_us, mav.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, 65535, 65535, 65535, 65535, 0,
-                0, 0, 0, 0, 0, 0,
+                sim_us,
+                mav.GPS_FIX_TYPE_NO_FIX,
+                0,
+                0,
+                0,
+                65535,
+                65535,
+                65535,
+                65535,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
             )
         vn, ve, _ = fix.vel_ned_m_s
         speed = math.hypot(vn, ve)
         return mav.MAVLink_gps_raw_int_message(
-            fix.time_us, fix.fix_type, round(fix.lat_deg * 1e7), round(fix.lon_deg * 1e7),
-            round(fix.alt_amsl_m * 1000), min(65534, round(fix.hdop * 100)),
-            min(65534, round(fix.vdop * 100)), round(speed * 100),
-            _cdeg(fix.cog_rad) % 36000 if speed > 0.3 else 65535, fix.satellites,
-            round((fix.alt_amsl_m + 48.0) * 1000), round(fix.eph_m * 1000),
-            round(fix.epv_m * 1000), 200, 0, 0,
+            fix.time_us,
+            fix.fix_type,
+            round(fix.lat_deg * 1e7),
+            round(fix.lon_deg * 1e7),
+            round(fix.alt_amsl_m * 1000),
+            min(65534, round(fix.hdop * 100)),
+            min(65534, round(fix.vdop * 100)),
+            round(speed * 100),
+            _cdeg(fix.cog_rad) % 36000 if speed > 0.3 else 65535,
+            fix.satellites,
+            round((fix.alt_amsl_m + 48.0) * 1000),
+            round(fix.eph_m * 1000),
+            round(fix.epv_m * 1000),
+            200,
+            0,
+            0,
         )
 
     def home_position(self, sim_us: int) -> mav.MAVLink_message | None:
@@ -254,8 +343,17 @@ class VehicleTelemetry:
             return None
         hn, he, hd = c.home_ned_m
         return mav.MAVLink_home_position_message(
-            round(c.home_lat_deg * 1e7), round(c.home_lon_deg * 1e7), round(c.home_alt_m * 1000),
-            hn, he, hd, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, sim_us,
+            round(c.home_lat_deg * 1e7),
+            round(c.home_lon_deg * 1e7),
+            round(c.home_alt_m * 1000),
+            hn,
+            he,
+            hd,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+            sim_us,
         )
 
     def altitude(self, sim_us: int) -> mav.MAVLink_message:
@@ -263,7 +361,13 @@ class VehicleTelemetry:
         amsl = self.v.config.home.alt_m - est.pos_ned_m[2]
         rel = -(est.pos_ned_m[2] - self.v.commander.home_ned_m[2])
         return mav.MAVLink_altitude_message(
-            sim_us, amsl, amsl, -est.pos_ned_m[2], rel, math.nan, -est.pos_ned_m[2],
+            sim_us,
+            amsl,
+            amsl,
+            -est.pos_ned_m[2],
+            rel,
+            math.nan,
+            -est.pos_ned_m[2],
         )
 
     def vfr_hud(self, sim_us: int) -> mav.MAVLink_message:
@@ -279,7 +383,10 @@ class VehicleTelemetry:
     def attitude(self, sim_us: int) -> mav.MAVLink_message:
         est = self.v.estimate
         return mav.MAVLink_attitude_message(
-            sim_us // 1000 & 0xFFFFFFFF, est.roll_rad, est.pitch_rad, est.yaw_rad,
+            sim_us // 1000 & 0xFFFFFFFF,
+            est.roll_rad,
+            est.pitch_rad,
+            est.yaw_rad,
             *est.rates_body_rad_s,
         )
 
@@ -292,15 +399,24 @@ class VehicleTelemetry:
     def attitude_target(self, sim_us: int) -> mav.MAVLink_message:
         cas = self.v.cascade
         return mav.MAVLink_attitude_target_message(
-            sim_us // 1000 & 0xFFFFFFFF, 0, list(cas.attitude_target_quat), *cas.rates_target,
+            sim_us // 1000 & 0xFFFFFFFF,
+            0,
+            list(cas.attitude_target_quat),
+            *cas.rates_target,
             cas.thrust_target,
         )
 
     def position_target_local_ned(self, sim_us: int) -> mav.MAVLink_message:
         sp = self.v.setpoint
         return mav.MAVLink_position_target_local_ned_message(
-            sim_us // 1000 & 0xFFFFFFFF, mav.MAV_FRAME_LOCAL_NED, 0, *sp.pos_ned_m,
-            *sp.vel_ned_m_s, *sp.acc_ned_m_s2, sp.yaw_rad, sp.yaw_rate_rad_s,
+            sim_us // 1000 & 0xFFFFFFFF,
+            mav.MAV_FRAME_LOCAL_NED,
+            0,
+            *sp.pos_ned_m,
+            *sp.vel_ned_m_s,
+            *sp.acc_ned_m_s2,
+            sp.yaw_rad,
+            sp.yaw_rate_rad_s,
         )
 
     # -------------------------------------------------------------- sensors
@@ -309,15 +425,26 @@ class VehicleTelemetry:
         mag = self.v.mag.field_body_gauss
         baro = self.v.baro
         return mav.MAVLink_highres_imu_message(
-            imu.time_us, *imu.accel_body_m_s2, *imu.gyro_rad_s, *mag, baro.pressure_pa / 100.0,
-            0.0, baro.alt_amsl_m, baro.temperature_c, 0x1FFF, 0,
+            imu.time_us,
+            *imu.accel_body_m_s2,
+            *imu.gyro_rad_s,
+            *mag,
+            baro.pressure_pa / 100.0,
+            0.0,
+            baro.alt_amsl_m,
+            baro.temperature_c,
+            0x1FFF,
+            0,
         )
 
     def scaled_pressure(self, sim_us: int) -> mav.MAVLink_message:
         baro = self.v.baro
         return mav.MAVLink_scaled_pressure_message(
-            sim_us // 1000 & 0xFFFFFFFF, baro.pressure_pa / 100.0, 0.0,
-            round(baro.temperature_c * 100), 0,
+            sim_us // 1000 & 0xFFFFFFFF,
+            baro.pressure_pa / 100.0,
+            0.0,
+            round(baro.temperature_c * 100),
+            0,
         )
 
     def estimator_status(self, sim_us: int) -> mav.MAVLink_message:
@@ -327,13 +454,24 @@ class VehicleTelemetry:
             flags |= mav.ESTIMATOR_ATTITUDE
         if est.local_position_valid:
             flags |= (
-                mav.ESTIMATOR_VELOCITY_HORIZ | mav.ESTIMATOR_VELOCITY_VERT
-                | mav.ESTIMATOR_POS_HORIZ_REL | mav.ESTIMATOR_POS_VERT_ABS
+                mav.ESTIMATOR_VELOCITY_HORIZ
+                | mav.ESTIMATOR_VELOCITY_VERT
+                | mav.ESTIMATOR_POS_HORIZ_REL
+                | mav.ESTIMATOR_POS_VERT_ABS
             )
         if est.global_position_valid:
             flags |= mav.ESTIMATOR_POS_HORIZ_ABS | mav.ESTIMATOR_PRED_POS_HORIZ_ABS
         return mav.MAVLink_estimator_status_message(
-            sim_us, flags, 0.1, 0.1, 0.1, 0.1, 0.0, 0.0, est.eph_m, est.epv_m,
+            sim_us,
+            flags,
+            0.1,
+            0.1,
+            0.1,
+            0.1,
+            0.0,
+            0.0,
+            est.eph_m,
+            est.epv_m,
         )
 
     def wind_cov(self, sim_us: int) -> mav.MAVLink_message:
@@ -354,7 +492,9 @@ class VehicleTelemetry:
     def mission_current(self, sim_us: int) -> mav.MAVLink_message:
         c = self.v.commander
         return mav.MAVLink_mission_current_message(
-            c.mission_seq_current, c.mission_total, c.mission_state,
+            c.mission_seq_current,
+            c.mission_total,
+            c.mission_state,
             1 if c.main_mode == 4 and c.sub_mode == 4 else 0,
         )
 
