@@ -28,6 +28,7 @@ MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between looks at the sockets
 LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
+MAX_DATAGRAM_BYTES = 1200  # frames sent together share a datagram up to this size (MTU-safe)
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,6 +74,28 @@ def _wall_us() -> int:
     return time.monotonic_ns() // 1000
 
 
+def datagrams(frames: list[bytes], limit: int = MAX_DATAGRAM_BYTES) -> list[bytes]:
+    """Frames due together, packed into as few datagrams of at most ``limit`` bytes as
+    their order allows (a frame is never split). Like PX4, which fills a UDP buffer per
+    loop: every MAVLink parser reads several frames from one datagram, and each datagram
+    saves a system call (~5 us) at hundreds of times real time."""
+    if len(frames) < 2:
+        return frames
+    out: list[bytes] = []
+    cur: list[bytes] = []
+    size = 0
+    for f in frames:
+        n = len(f)
+        if cur and size + n > limit:
+            out.append(b"".join(cur))
+            cur = []
+            size = 0
+        cur.append(f)
+        size += n
+    out.append(b"".join(cur))
+    return out
+
+
 class Runner:
     """Owns the links, the tlog and the pacing loop for one vehicle."""
 
@@ -110,14 +133,19 @@ class Runner:
             )
 
     def _service_links(self) -> None:
+        """Feed what the sockets received, then send what is due (including protocol
+        retries that run on wall time)."""
         v = self.vehicle
         wall = _wall_us()
-        v.set_wall_time(wall)
+        now = v.now_us
         for i, link in enumerate(self.links):
             inbox = link.inbox
             while inbox:
                 v.receive(i, inbox.popleft(), wall)
-            link.send(v.outgoing(i, wall))
+            ep = v.links[i]
+            wall_due = ep.next_wall_timer_us()
+            if ep.wake_us <= now or (wall_due is not None and wall_due <= wall):
+                link.send(datagrams(ep.outgoing(now, wall)))
 
     def _mark_flight(self) -> None:
         """Time the flight segment (first arm to the disarm after it) for benchmarks."""
@@ -167,9 +195,16 @@ class Runner:
         reason: str | None = None
         while reason is None:
             if speed is None:
+                # lockstep: _send_due inlined, this loop is per tick at 100+ x real time
+                tick = v.tick
+                clock = v.clock
+                pairs = list(zip(v.links, self.links, strict=False))
                 for _ in range(MAX_MODE_TICKS_PER_YIELD):
-                    v.tick()
-                    self._send_due()
+                    tick()
+                    now = clock.now_us
+                    for ep, link in pairs:
+                        if ep.wake_us <= now:
+                            link.send(datagrams(ep.outgoing(now, _wall_us())))
                 self._service_links()
                 await asyncio.sleep(0)
             else:
@@ -193,9 +228,9 @@ class Runner:
         """Send telemetry that became due in this tick, stamped with this tick's time."""
         v = self.vehicle
         now = v.now_us
-        for i, link in enumerate(self.links):
-            if v.links[i].next_timer_us(now) <= now:
-                link.send(v.outgoing(i, _wall_us()))
+        for ep, link in zip(v.links, self.links, strict=False):
+            if ep.wake_us <= now:
+                link.send(datagrams(ep.outgoing(now, _wall_us())))
 
     def _finish(self, reason: str, wall_s: float) -> RunResult:
         for link in self.links:

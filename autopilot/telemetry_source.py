@@ -10,6 +10,7 @@ sensor or estimate they stand for really is healthy.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mav
@@ -57,6 +58,22 @@ def _sw_version() -> int:
     return (major << 24) | (minor << 16) | (patch << 8) | mav.FIRMWARE_VERSION_TYPE_DEV
 
 
+PayloadFn = Callable[[int], bytes]
+
+_ATT = mav.MAVLink_attitude_message
+_ATTQ = mav.MAVLink_attitude_quaternion_message
+_GPI = mav.MAVLink_global_position_int_message
+_LPN = mav.MAVLink_local_position_ned_message
+_ALT = mav.MAVLink_altitude_message
+_ESS = mav.MAVLink_extended_sys_state_message
+_ATT_PACK = _ATT.unpacker.pack
+_ATTQ_PACK = _ATTQ.unpacker.pack
+_GPI_PACK = _GPI.unpacker.pack
+_LPN_PACK = _LPN.unpacker.pack
+_ALT_PACK = _ALT.unpacker.pack
+_ESS_PACK = _ESS.unpacker.pack
+
+
 def _cdeg(rad: float) -> int:
     return round(math.degrees(rad) * 100.0)
 
@@ -95,6 +112,21 @@ class VehicleTelemetry:
 
     def supported(self) -> frozenset[int]:
         return frozenset(self._builders)
+
+    def payload_builders(self) -> dict[int, tuple[PayloadFn, bytes]]:
+        """The fast path of the hot streams (90 of the ~115 default frames per second):
+        msg id -> (payload(sim_us), crc_extra byte), the payload of ``build(msg_id)``
+        packed straight from the same field values without a message object. Each pair
+        shares one ``_args_*`` method with its builder, so their content cannot differ
+        (tests/protocol/test_codec_fast.py compares the frames)."""
+        return {
+            _ATT.id: (self._payload_attitude, bytes((_ATT.crc_extra,))),
+            _ATTQ.id: (self._payload_attitude_quaternion, bytes((_ATTQ.crc_extra,))),
+            _GPI.id: (self._payload_global_position_int, bytes((_GPI.crc_extra,))),
+            _LPN.id: (self._payload_local_position_ned, bytes((_LPN.crc_extra,))),
+            _ALT.id: (self._payload_altitude, bytes((_ALT.crc_extra,))),
+            _ESS.id: (self._payload_extended_sys_state, bytes((_ESS.crc_extra,))),
+        }
 
     def build(self, msg_id: int, sim_us: int) -> mav.MAVLink_message | None:
         builder = self._builders.get(msg_id)
@@ -233,13 +265,13 @@ class VehicleTelemetry:
         n, e, d = self.v.estimate.pos_ned_m
         return self.v.config.home.to_geodetic(n, e, d)
 
-    def global_position_int(self, sim_us: int) -> mav.MAVLink_message:
+    def _args_global_position_int(self, sim_us: int) -> tuple[int, ...]:
         est = self.v.estimate
         lat, lon, alt = self._global()
         rel = -(est.pos_ned_m[2] - self.v.commander.home_ned_m[2])
         vn, ve, vd = est.vel_ned_m_s
         hdg = math.degrees(est.yaw_rad) % 360.0
-        return mav.MAVLink_global_position_int_message(
+        return (
             sim_us // 1000 & 0xFFFFFFFF,
             round(lat * 1e7),
             round(lon * 1e7),
@@ -251,11 +283,21 @@ class VehicleTelemetry:
             round(hdg * 100) % 36000,
         )
 
-    def local_position_ned(self, sim_us: int) -> mav.MAVLink_message:
+    def global_position_int(self, sim_us: int) -> mav.MAVLink_message:
+        return _GPI(*self._args_global_position_int(sim_us))
+
+    def _payload_global_position_int(self, sim_us: int) -> bytes:
+        return _GPI_PACK(*self._args_global_position_int(sim_us))
+
+    def _args_local_position_ned(self, sim_us: int) -> tuple[float, ...]:
         est = self.v.estimate
-        return mav.MAVLink_local_position_ned_message(
-            sim_us // 1000 & 0xFFFFFFFF, *est.pos_ned_m, *est.vel_ned_m_s
-        )
+        return (sim_us // 1000 & 0xFFFFFFFF, *est.pos_ned_m, *est.vel_ned_m_s)
+
+    def local_position_ned(self, sim_us: int) -> mav.MAVLink_message:
+        return _LPN(*self._args_local_position_ned(sim_us))
+
+    def _payload_local_position_ned(self, sim_us: int) -> bytes:
+        return _LPN_PACK(*self._args_local_position_ned(sim_us))
 
     def odometry(self, sim_us: int) -> mav.MAVLink_message:
         est = self.v.estimate
@@ -356,19 +398,17 @@ class VehicleTelemetry:
             sim_us,
         )
 
-    def altitude(self, sim_us: int) -> mav.MAVLink_message:
+    def _args_altitude(self, sim_us: int) -> tuple[float, ...]:
         est = self.v.estimate
         amsl = self.v.config.home.alt_m - est.pos_ned_m[2]
         rel = -(est.pos_ned_m[2] - self.v.commander.home_ned_m[2])
-        return mav.MAVLink_altitude_message(
-            sim_us,
-            amsl,
-            amsl,
-            -est.pos_ned_m[2],
-            rel,
-            math.nan,
-            -est.pos_ned_m[2],
-        )
+        return (sim_us, amsl, amsl, -est.pos_ned_m[2], rel, math.nan, -est.pos_ned_m[2])
+
+    def altitude(self, sim_us: int) -> mav.MAVLink_message:
+        return _ALT(*self._args_altitude(sim_us))
+
+    def _payload_altitude(self, sim_us: int) -> bytes:
+        return _ALT_PACK(*self._args_altitude(sim_us))
 
     def vfr_hud(self, sim_us: int) -> mav.MAVLink_message:
         est = self.v.estimate
@@ -380,9 +420,9 @@ class VehicleTelemetry:
         return mav.MAVLink_vfr_hud_message(gs, gs, hdg, thr, amsl, -vd)
 
     # ------------------------------------------------------------- attitude
-    def attitude(self, sim_us: int) -> mav.MAVLink_message:
+    def _args_attitude(self, sim_us: int) -> tuple[float, ...]:
         est = self.v.estimate
-        return mav.MAVLink_attitude_message(
+        return (
             sim_us // 1000 & 0xFFFFFFFF,
             est.roll_rad,
             est.pitch_rad,
@@ -390,11 +430,22 @@ class VehicleTelemetry:
             *est.rates_body_rad_s,
         )
 
-    def attitude_quaternion(self, sim_us: int) -> mav.MAVLink_message:
+    def attitude(self, sim_us: int) -> mav.MAVLink_message:
+        return _ATT(*self._args_attitude(sim_us))
+
+    def _payload_attitude(self, sim_us: int) -> bytes:
+        return _ATT_PACK(*self._args_attitude(sim_us))
+
+    def _args_attitude_quaternion(self, sim_us: int) -> tuple[float, ...]:
+        """The fields before repr_offset_q (always (0, 0, 0, 0): no offset)."""
         est = self.v.estimate
-        return mav.MAVLink_attitude_quaternion_message(
-            sim_us // 1000 & 0xFFFFFFFF, *est.quat_wxyz, *est.rates_body_rad_s, [0.0] * 4
-        )
+        return (sim_us // 1000 & 0xFFFFFFFF, *est.quat_wxyz, *est.rates_body_rad_s)
+
+    def attitude_quaternion(self, sim_us: int) -> mav.MAVLink_message:
+        return _ATTQ(*self._args_attitude_quaternion(sim_us), [0.0] * 4)
+
+    def _payload_attitude_quaternion(self, sim_us: int) -> bytes:
+        return _ATTQ_PACK(*self._args_attitude_quaternion(sim_us), 0.0, 0.0, 0.0, 0.0)
 
     def attitude_target(self, sim_us: int) -> mav.MAVLink_message:
         cas = self.v.cascade
@@ -502,6 +553,7 @@ class VehicleTelemetry:
         return mav.MAVLink_mission_item_reached_message(seq)
 
     def extended_sys_state(self, sim_us: int) -> mav.MAVLink_message:
-        return mav.MAVLink_extended_sys_state_message(
-            mav.MAV_VTOL_STATE_UNDEFINED, self.v.commander.landed_state
-        )
+        return _ESS(mav.MAV_VTOL_STATE_UNDEFINED, self.v.commander.landed_state)
+
+    def _payload_extended_sys_state(self, sim_us: int) -> bytes:
+        return _ESS_PACK(mav.MAV_VTOL_STATE_UNDEFINED, self.v.commander.landed_state)

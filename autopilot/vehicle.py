@@ -22,7 +22,7 @@ from autopilot.commander import Commander
 from autopilot.commander_events import ItemReached, StatusText
 from autopilot.control.cascade import ControlCascade
 from autopilot.estimate import Estimate
-from autopilot.estimator import TruthAnchoredEstimator
+from autopilot.estimator import TruthAnchoredEstimator, inner_view
 from autopilot.flight_log import FlightLog
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import (
@@ -39,7 +39,7 @@ from autopilot.mission_validation import validate_item, validate_plan
 from autopilot.params import ParamStore, default_store
 from autopilot.telemetry_source import VehicleTelemetry
 from sim.geodesy import PX4_SITL_HOME, GeoOrigin
-from sim.plant import PlantState, initial_state, step
+from sim.plant import PlantState, initial_state, stepper
 from sim.sensors import BaroSample, GnssFix, ImuSample, MagSample, SensorParams, SensorSuite
 from sim.vehicle_params import DEFAULT_VEHICLE, VehicleParams
 
@@ -47,6 +47,7 @@ FAST_RATE_HZ = 250
 OUTER_RATE_HZ = 50
 SLOW_SENSOR_RATE_HZ = 50
 FAST_DT_US = US_PER_S // FAST_RATE_HZ
+_FAST_DT_S = FAST_DT_US / US_PER_S
 
 MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_CMD_COMPONENT_ARM_DISARM = 400
@@ -115,7 +116,8 @@ class Vehicle:
         self.baro: BaroSample = self.sensors.baro(self.plant, 0)
         self.mag: MagSample = self.sensors.mag(self.plant, 0)
         self.gnss: GnssFix | None = None
-        self.estimate: Estimate = self.estimator.update(
+        self._step = stepper(config.vehicle)
+        self.estimator.advance(
             0, self.imu, self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz
         )
         self.setpoint = self.commander.update(self.estimate, 0, 0.0)
@@ -129,34 +131,42 @@ class Vehicle:
     def now_us(self) -> int:
         return self.clock.now_us
 
+    @property
+    def estimate(self) -> Estimate:
+        """The estimate of the current tick (built on first use, then cached)."""
+        return self.estimator.current()
+
     def tick(self) -> None:
-        """Advance one fast step: plant, IMU, estimate, (outer loop when due), inner loop."""
+        """Advance one fast step: plant, IMU, estimate, (outer loop when due), inner loop.
+
+        This runs 250 times per simulated second, so it is written for speed: the plant
+        stepper has the vehicle constants bound (C when built), the full Estimate is built
+        only when the outer loop or telemetry reads it, and the inner loop gets the
+        attitude and rates it needs through ``inner_view``."""
         now = self.clock.advance(FAST_DT_US)
-        cfg = self.config
-        s = step(
-            self.plant,
-            self.duty,
-            cfg.vehicle,
-            FAST_DT_US / US_PER_S,
-            self.wind_ned_m_s,
-            self.failed_motor_mask,
+        s = self._step(
+            self.plant, self.duty, _FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, 0.0
         )
         self.plant = s
-        self.imu = self.sensors.imu(s, now)
-        fix = self.sensors.gnss(s, now)
+        sensors = self.sensors
+        imu = sensors.imu(s, now)
+        self.imu = imu
+        fix = sensors.gnss(s, now)
         if fix is not None:
             self.gnss = fix
             self.estimator.on_gnss(
-                fix, s.pos_ned_m, cfg.home.to_ned(fix.lat_deg, fix.lon_deg, fix.alt_amsl_m)
+                fix, s.pos_ned_m, self.config.home.to_ned(fix.lat_deg, fix.lon_deg, fix.alt_amsl_m)
             )
-        est = self.estimator.update(now, self.imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
-        self.estimate = est
+        self.estimator.advance(now, imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
         if self._slow.due(now):
-            self.baro = self.sensors.baro(s, now)
-            self.mag = self.sensors.mag(s, now)
+            self.baro = sensors.baro(s, now)
+            self.mag = sensors.mag(s, now)
+        cascade = self.cascade
         if self._outer.due(now):
-            self._outer_loop(est, now)
-        duty = self.cascade.update_inner(est, s.battery_voltage_v, FAST_DT_US / US_PER_S)
+            self._outer_loop(self.estimator.current(), now)
+        duty = cascade.update_inner(
+            inner_view(s.quat_wxyz, imu.gyro_rad_s), s.battery_voltage_v, _FAST_DT_S
+        )
         # a disarm (or kill) between outer ticks stops the motors at once
         self.duty = duty if self.commander.armed else NO_DUTY
 

@@ -14,22 +14,35 @@
 
 Cost (CPython 3.11, plain floats, no numpy): ~24 us per airborne step, ~13 us resting on
 the ground, so 250 Hz costs ~0.6 % of real time. The math is written out inline for that.
+The optional C accelerator (sim/_fastplant.c, built by setup.py when a compiler is there)
+is a line-by-line transcription of :func:`step_python` and takes ~1 us.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from array import array
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
+from functools import partial
 
-from sim.battery import open_circuit_voltage_v
+from sim.battery import OCV_SHAPE, open_circuit_voltage_v
 from sim.ground import resting_quat, thrust_lifts_off
 from sim.rigid_body import BodyConstants, body_constants, rk4_step
 from sim.rotation import euler_from_quat, quat_from_euler
 from sim.rotors import motor_ode_coefficients
 from sim.vehicle_params import GRAVITY_M_S2, VehicleParams
 
-__all__ = ["PlantState", "euler_from_quat", "initial_state", "step"]
+__all__ = [
+    "ACCELERATED",
+    "PlantState",
+    "Stepper",
+    "euler_from_quat",
+    "initial_state",
+    "step",
+    "step_python",
+    "stepper",
+]
 
 Vec3 = tuple[float, float, float]
 Rotors6 = tuple[float, float, float, float, float, float]
@@ -62,7 +75,7 @@ class PlantState:
 class _Constants:
     """Everything ``step`` needs from a VehicleParams, precomputed once per object."""
 
-    __slots__ = ("body", "motor", "rotor", "vehicle")
+    __slots__ = ("body", "motor", "packed", "rotor", "vehicle")
 
     def __init__(self, p: VehicleParams) -> None:
         self.vehicle = p
@@ -81,6 +94,22 @@ class _Constants:
             1.0 / p.mass_kg,
             p.drag_lin_n_s_m / p.mass_kg,
         )
+        bp = p.battery
+        # the same numbers as native doubles, in the order sim/_fastplant.c reads them
+        self.packed = array(
+            "d",
+            (
+                *self.motor,
+                *self.rotor,
+                *self.body,
+                float(bp.cells),
+                bp.cell_empty_v,
+                bp.cell_full_v,
+                bp.capacity_ah,
+                *OCV_SHAPE,
+                GRAVITY_M_S2,
+            ),
+        ).tobytes()
 
 
 _CACHE: dict[int, _Constants] = {}
@@ -143,6 +172,24 @@ def initial_state(p: VehicleParams, yaw_rad: float = 0.0, ground_d_m: float = 0.
     )
 
 
+Stepper = Callable[[PlantState, Sequence[float], float, Vec3, int, float], PlantState]
+"""``f(state, duty, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)``: :func:`step`
+with the vehicle parameters bound (see :func:`stepper`)."""
+
+try:
+    from sim import _fastplant  # type: ignore[attr-defined]
+except ImportError:  # no compiler at install time: the Python code below does the work
+    _fastplant = None
+else:
+    _fastplant.bind(PlantState)
+    if len(_Constants(VehicleParams()).packed) != _fastplant.N_CONSTS * 8:
+        _fastplant = None  # a stale build of the accelerator: never trust its layout
+
+ACCELERATED: bool = _fastplant is not None
+"""True when ``step`` runs the C accelerator (sim/_fastplant.c), a transcription of
+:func:`step_python` that agrees with it bit for bit (tests/unit/test_fastplant.py)."""
+
+
 def step(
     s: PlantState,
     duty: Sequence[float],
@@ -155,8 +202,48 @@ def step(
     """Advance the plant by ``dt_s`` with six ESC duty cycles (rotor 1..6).
 
     Duties are clipped to [0, 1] (NaN -> 0); bit i-1 of ``failed_motor_mask`` fails rotor i
-    (duty forced to 0). The six rotors are written out one by one below (the same lines
-    for each; a loop costs ~2 us more per step); see sim.rotors for the geometry."""
+    (duty forced to 0). Runs the C accelerator when it is built (~1 us instead of ~25 us),
+    else :func:`step_python`; both give the same result."""
+    k = _CACHE.get(id(p))
+    if k is None or k.vehicle is not p:
+        k = _constants(p)
+    if _fastplant is not None:
+        return _fastplant.step(k.packed, s, duty, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)
+    return step_python(s, duty, p, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)
+
+
+def stepper(p: VehicleParams, accelerated: bool = True) -> Stepper:
+    """:func:`step` for one parameter set, with the per-call constant lookup bound away
+    (the vehicle's tick calls it 250 times per simulated second)."""
+    if accelerated and _fastplant is not None:
+        return partial(_fastplant.step, _constants(p).packed)
+
+    def py_step(
+        s: PlantState,
+        duty: Sequence[float],
+        dt_s: float,
+        wind_ned_m_s: Vec3 = (0.0, 0.0, 0.0),
+        failed_motor_mask: int = 0,
+        ground_d_m: float = 0.0,
+    ) -> PlantState:
+        return step_python(s, duty, p, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)
+
+    return py_step
+
+
+def step_python(
+    s: PlantState,
+    duty: Sequence[float],
+    p: VehicleParams,
+    dt_s: float,
+    wind_ned_m_s: Vec3 = (0.0, 0.0, 0.0),
+    failed_motor_mask: int = 0,
+    ground_d_m: float = 0.0,
+) -> PlantState:
+    """The reference implementation of :func:`step` in plain Python floats.
+
+    The six rotors are written out one by one below (the same lines for each; a loop costs
+    ~2 us more per step); see sim.rotors for the geometry."""
     if not dt_s > 0.0:
         raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
     k = _CACHE.get(id(p))

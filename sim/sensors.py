@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -56,6 +56,12 @@ class ImuSample:
     accel_body_m_s2: Vec3
     """Specific force (at rest, level: (0, 0, -g))."""
     gyro_rad_s: Vec3
+
+
+# slot setters: the hot samples are built without the frozen __init__'s per-field
+# object.__setattr__ (~1 us per sample at 250 Hz)
+_new = object.__new__
+_SET_IMU_T, _SET_IMU_A, _SET_IMU_G = (getattr(ImuSample, f.name).__set__ for f in fields(ImuSample))
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,10 +182,16 @@ class _Normals:
         i = self._i
         j = i + n
         if j > len(self._buf):
-            self._buf = self._rng.standard_normal(1024).tolist()
+            self.refill()
             i, j = 0, n
         self._i = j
         return self._buf[i:j]
+
+    def refill(self) -> list[float]:
+        """Draw the next batch (what is left of the old one is dropped) and return it."""
+        self._buf = self._rng.standard_normal(1024).tolist()
+        self._i = 0
+        return self._buf
 
 
 def _gauss_markov_coeffs(dt_s: float, corr_time_s: float, sigma: float) -> tuple[float, float]:
@@ -224,6 +236,7 @@ class SensorSuite:
         self._bias_next_us: int | None = None
         self._baro_drift = sp.baro_drift_sigma_pa * self._n_baro.take(1)[0]
         self._baro_last_us: int | None = None
+        self._baro_gm: tuple[int, float, float] = (-1, 0.0, 0.0)
         # earth magnetic field in NED
         h = sp.mag_strength_gauss * math.cos(sp.mag_inclination_rad)
         self._mag_ned = (
@@ -236,6 +249,8 @@ class SensorSuite:
         self._gnss_latency_us = round(sp.gnss_latency_s * 1e6)
         self._gnss_next_us: int | None = None
         self._gnss_pending: deque[GnssFix] = deque()
+        self._gnss_wake_us = -1
+        """Earliest time at which ``gnss`` has a fix to measure or to deliver."""
         zg = self._n_gnss.take(3)
         self._gnss_err = [
             sp.gnss_h_sigma_m * zg[0],
@@ -250,32 +265,48 @@ class SensorSuite:
     # IMU ---------------------------------------------------------------------------------
     def imu(self, s: PlantState, time_us: int) -> ImuSample:
         """Specific force and body rates + turn-on bias + wandering bias + white noise."""
-        if self._bias_next_us is None:
+        nb = self._bias_next_us
+        if nb is None:
             self._bias_next_us = time_us + _BIAS_UPDATE_US
-        elif time_us >= self._bias_next_us:
+        elif time_us >= nb:
             self._walk_biases()
-            self._bias_next_us += _BIAS_UPDATE_US
-            if self._bias_next_us <= time_us:  # time jumped: do not burst
-                self._bias_next_us = time_us + _BIAS_UPDATE_US
-        n1, n2, n3, n4, n5, n6 = self._n_imu.take(6)
+            nb += _BIAS_UPDATE_US
+            # time jumped: do not burst
+            self._bias_next_us = nb if nb > time_us else time_us + _BIAS_UPDATE_US
+        # _Normals.take(6) inlined (this runs at 250 Hz)
+        nrm = self._n_imu
+        i = nrm._i
+        j = i + 6
+        buf = nrm._buf
+        if j > len(buf):
+            buf = nrm.refill()
+            i, j = 0, 6
+        nrm._i = j
+        n1, n2, n3, n4, n5, n6 = buf[i:j]
         sa, sg = self._acc_sigma, self._gyr_sigma
         a = s.accel_body_m_s2
         w = s.rates_body_rad_s
         ab, gb = self._acc_bias, self._gyr_bias
         ao, go = self._acc_bias_on, self._gyr_bias_on
-        return ImuSample(
-            time_us,
+        out = _new(ImuSample)
+        _SET_IMU_T(out, time_us)
+        _SET_IMU_A(
+            out,
             (
                 a[0] + ao[0] + ab[0] + sa * n1,
                 a[1] + ao[1] + ab[1] + sa * n2,
                 a[2] + ao[2] + ab[2] + sa * n3,
             ),
+        )
+        _SET_IMU_G(
+            out,
             (
                 w[0] + go[0] + gb[0] + sg * n4,
                 w[1] + go[1] + gb[1] + sg * n5,
                 w[2] + go[2] + gb[2] + sg * n6,
             ),
         )
+        return out
 
     def _walk_biases(self) -> None:
         z = self._n_imu.take(6)
@@ -305,12 +336,14 @@ class SensorSuite:
         sp = self.params
         n1, n2 = self._n_baro.take(2)
         if self._baro_last_us is not None and time_us > self._baro_last_us:
-            phi, q = _gauss_markov_coeffs(
-                (time_us - self._baro_last_us) * 1e-6,
-                sp.baro_drift_corr_time_s,
-                sp.baro_drift_sigma_pa,
-            )
-            self._baro_drift = phi * self._baro_drift + q * n2
+            dt_us = time_us - self._baro_last_us
+            gm = self._baro_gm
+            if gm[0] != dt_us:  # the coefficients of the last interval (always 20 ms)
+                phi, q = _gauss_markov_coeffs(
+                    dt_us * 1e-6, sp.baro_drift_corr_time_s, sp.baro_drift_sigma_pa
+                )
+                gm = self._baro_gm = (dt_us, phi, q)
+            self._baro_drift = gm[1] * self._baro_drift + gm[2] * n2
         self._baro_last_us = time_us
         alt = self.origin.alt_m - s.pos_ned_m[2]
         p = isa_pressure_pa(alt) + self._baro_drift + sp.baro_noise_pa * n1
@@ -345,6 +378,8 @@ class SensorSuite:
     def gnss(self, s: PlantState, time_us: int) -> GnssFix | None:
         """A fix when one is due, else None. Fixes are measured at ``gnss_rate_hz`` and
         delivered ``gnss_latency_s`` after their measurement time (their ``time_us``)."""
+        if time_us < self._gnss_wake_us:  # nothing to measure or deliver yet (most ticks)
+            return None
         if self._gnss_next_us is None:
             self._gnss_next_us = time_us
         if time_us >= self._gnss_next_us:
@@ -356,6 +391,10 @@ class SensorSuite:
         pending = self._gnss_pending
         while pending and pending[0].time_us + self._gnss_latency_us <= time_us:
             fix = pending.popleft()  # if several are ready, the newest wins
+        wake = self._gnss_next_us
+        if pending and pending[0].time_us + self._gnss_latency_us < wake:
+            wake = pending[0].time_us + self._gnss_latency_us
+        self._gnss_wake_us = wake
         return fix
 
     def _measure_fix(self, s: PlantState, time_us: int) -> GnssFix:

@@ -3,14 +3,94 @@
 Wraps pymavlink's generated ``common`` dialect directly (explicit dialect, no environment
 variables, no ``mavutil``). Parsing never raises: malformed frames, bad CRCs and stray bytes
 are counted and dropped, because a peer's bad input must not reach the flight stack.
+
+Encoding does pymavlink's MAVLink 2 framing itself (header, trailing-zero truncation,
+CRC with crc_extra) around the payload that the message's own ``unpacker`` packs: byte for
+byte what ``msg.pack()`` returns (tests/protocol/test_codec_fast.py checks every message of
+the dialect), at ~1.5 us instead of ~8 us, because ~140 telemetry frames per simulated second
+and link are encoded at up to a few hundred times real time. Signing, which this vehicle
+never enables, goes through pymavlink.
 """
 
 from __future__ import annotations
 
+import struct
+from collections.abc import Callable
+from operator import attrgetter
+
 from pymavlink.dialects.v20 import common as mavlink2
 from pymavlink.dialects.v20.common import MAVLink_message as MAVLinkMessage
 
-__all__ = ["Codec", "MAVLinkMessage"]
+__all__ = ["Codec", "MAVLinkMessage", "payload_packer"]
+
+_HEADER = struct.Struct("<BBBBBBBHB")  # STX, len, incompat, compat, seq, sys, comp, id lo16, hi8
+_CRC = struct.Struct("<H")
+_STX_V2 = 253
+_mcrf4xx: Callable[[bytes, int], int] | None = getattr(mavlink2, "mcrf4xx", None)
+
+PayloadPacker = Callable[[MAVLinkMessage], bytes]
+_Entry = tuple[PayloadPacker, int, bytes]
+_PACKERS: dict[type, _Entry | None] = {}  # None: a class that goes through msg.pack()
+
+
+def _crc16(data: bytes) -> int:
+    """CRC-16/MCRF4XX as pymavlink computes it (fastcrc when installed)."""
+    if _mcrf4xx is not None:
+        return _mcrf4xx(data, 0xFFFF)
+    return int(mavlink2.x25crc(data).crc)
+
+
+def payload_packer(cls: type) -> PayloadPacker | None:
+    """The payload half of ``cls.pack``: the fields in wire order (``ordered_fieldnames``,
+    char arrays as their raw bytes, numeric arrays expanded) through ``cls.unpacker``.
+    None for a class this cannot mirror (a single ``char`` field)."""
+    names = list(cls.ordered_fieldnames)  # type: ignore[attr-defined]
+    lengths = list(cls.array_lengths)  # type: ignore[attr-defined]
+    types = dict(zip(cls.fieldnames, cls.fieldtypes, strict=True))  # type: ignore[attr-defined]
+    unpacker: struct.Struct = cls.unpacker  # type: ignore[attr-defined]
+    attrs: list[str] = []
+    expand: list[int] = []
+    for name, n in zip(names, lengths, strict=True):
+        if types[name] == "char":
+            if n == 0:
+                return None
+            attrs.append(f"_{name}_raw")
+            expand.append(0)
+        else:
+            attrs.append(name)
+            expand.append(n)
+    if not attrs:
+        return None
+    get = attrgetter(*attrs)
+    pack = unpacker.pack
+    if len(attrs) == 1:
+        n0 = expand[0]
+        if n0:
+            return lambda m: pack(*get(m)[:n0])
+        return lambda m: pack(get(m))
+    if not any(expand):
+        return lambda m: pack(*get(m))
+    plan = tuple(expand)
+
+    def pack_with_arrays(m: MAVLinkMessage) -> bytes:
+        flat: list[object] = []
+        for v, n in zip(get(m), plan, strict=True):
+            if n:
+                flat.extend(v[:n])
+            else:
+                flat.append(v)
+        return pack(*flat)
+
+    return pack_with_arrays
+
+
+def _packer_for(cls: type) -> _Entry | None:
+    if cls in _PACKERS:
+        return _PACKERS[cls]
+    p = payload_packer(cls) if hasattr(cls, "unpacker") else None
+    entry = None if p is None else (p, int(cls.id), bytes((cls.crc_extra,)))  # type: ignore[attr-defined]
+    _PACKERS[cls] = entry
+    return entry
 
 
 class Codec:
@@ -44,10 +124,39 @@ class Codec:
 
     def encode(self, msg: MAVLinkMessage) -> bytes:
         """One MAVLink 2 frame for ``msg`` with our ids and the next sequence number."""
-        buf = bytes(msg.pack(self._enc))
-        self._enc.seq = (self._enc.seq + 1) & 0xFF
+        enc = self._enc
+        try:
+            entry = _PACKERS[type(msg)]
+        except KeyError:
+            entry = _packer_for(type(msg))
+        if entry is None or enc.signing.sign_outgoing:
+            buf = bytes(msg.pack(enc))
+            enc.seq = (enc.seq + 1) & 0xFF
+            self.frames_out += 1
+            return buf
+        pack, msg_id, crc_extra = entry
+        return self.encode_payload(msg_id, crc_extra, pack(msg))
+
+    def encode_payload(self, msg_id: int, crc_extra: bytes, payload: bytes) -> bytes:
+        """One frame around a payload packed with the message class's ``unpacker`` (the
+        telemetry fast path): what ``encode`` gives for that message. ``crc_extra`` is the
+        class's crc_extra as one byte. Not for signed links."""
+        enc = self._enc
+        body = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 trims trailing zeros
+        seq = enc.seq
+        hdr = _HEADER.pack(
+            _STX_V2, len(body), 0, 0, seq, enc.srcSystem, enc.srcComponent,
+            msg_id & 0xFFFF, msg_id >> 16,
+        )  # fmt: skip
+        body = hdr + body
+        enc.seq = (seq + 1) & 0xFF
         self.frames_out += 1
-        return buf
+        return body + _CRC.pack(_crc16(body[1:] + crc_extra))
+
+    @property
+    def signing(self) -> bool:
+        """True when outgoing frames are signed (then only ``encode`` may be used)."""
+        return bool(self._enc.signing.sign_outgoing)
 
     def feed(self, data: bytes) -> list[MAVLinkMessage]:
         """Decode one datagram into messages; errors are counted in ``bad_frames``.

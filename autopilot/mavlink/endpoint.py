@@ -25,7 +25,7 @@ from autopilot.mavlink.events import (
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.mission_transfer import ItemValidator, MissionTransfer, PlanValidator
 from autopilot.mavlink.param_protocol import ParamProtocol
-from autopilot.mavlink.telemetry_scheduler import TelemetryScheduler
+from autopilot.mavlink.telemetry_scheduler import US_PER_S, TelemetryScheduler
 from autopilot.params import ParamStore
 
 STATUSTEXT_LEN = 50
@@ -66,6 +66,50 @@ class TelemetrySource(Protocol):
         ...
 
 
+PayloadBuilders = dict[int, tuple[Callable[[int], bytes], bytes]]
+"""msg id -> (payload(sim_us), crc_extra byte): an optional fast path a telemetry source
+offers through a ``payload_builders()`` method (see VehicleTelemetry.payload_builders)."""
+
+
+_NEVER_US = 1 << 62
+
+
+class _Scheduler(TelemetryScheduler):
+    """TelemetryScheduler that remembers when its next stream is due between the calls
+    that change it (``due``, ``set_interval``): the runner asks every fast tick, and the
+    scan over all streams costs ~3 us. Answers exactly as the scan would."""
+
+    __slots__ = ("_earliest_us",)
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._earliest_us: int | None = None
+        """min over the streams' next due times; -1: a stream was never sent (due now)."""
+
+    def set_interval(self, msg_id: int, interval_us: float) -> int:
+        self._earliest_us = None
+        return super().set_interval(msg_id, interval_us)
+
+    def due(self, sim_us: int) -> list[int]:
+        self._earliest_us = None
+        return super().due(sim_us)
+
+    def next_due_us(self, sim_us: int) -> int:
+        t = self._earliest_us
+        if t is None:
+            nxt = self._next_us
+            t = _NEVER_US
+            for m in self._intervals_us:
+                tm = nxt.get(m, -1)
+                if tm < t:
+                    t = tm
+            self._earliest_us = t
+        # as the scan: never later than 1 s from now, never before now
+        if t > sim_us + US_PER_S:
+            return sim_us + US_PER_S
+        return t if t > sim_us else sim_us
+
+
 def _as_int(x: float) -> int | None:
     return int(x) if math.isfinite(x) and abs(x) < 2**31 else None
 
@@ -91,13 +135,19 @@ class LinkEndpoint:
         self._sink = frame_sink
         self._queue: list[MAVLinkMessage] = []
         self._sim_us = 0
-        self.scheduler = TelemetryScheduler()
+        self.scheduler: TelemetryScheduler = _Scheduler()
         self.params = ParamProtocol(params, self.statustext)
         self.missions = MissionTransfer(
             missions, validate_item, validate_plan, self.send, self.statustext
         )
         self._statustext_id = 0
         self.dropped = 0
+        get_fast = getattr(telemetry, "payload_builders", None)
+        self._fast: PayloadBuilders = get_fast() if get_fast is not None else {}
+        self.wake_us = 0
+        """Sim time before which ``outgoing`` has nothing to send: a hint the runner polls
+        every tick instead of :meth:`next_timer_us` (kept by ``send``, ``receive`` and
+        ``outgoing``; a change made on ``scheduler`` directly shows at the next outgoing)."""
 
     def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
         """Route every raw frame in and out to ``sink`` (the runner's .tlog)."""
@@ -134,6 +184,7 @@ class LinkEndpoint:
                 self.dropped += 1
                 continue
             events.extend(self._dispatch(msg, sim_us, wall_us))
+        self.wake_us = 0  # replies, parameter values or new stream rates: look at once
         return events
 
     def _for_us(self, msg: MAVLinkMessage) -> bool:
@@ -239,6 +290,7 @@ class LinkEndpoint:
     def send(self, msg: MAVLinkMessage) -> None:
         """Queue any message (e.g. MISSION_ITEM_REACHED) for the next ``outgoing``."""
         self._queue.append(msg)
+        self.wake_us = 0
 
     def statustext(self, severity: int, text: str) -> None:
         """Queue STATUSTEXT, split into 50-char chunks with a shared id when longer."""
@@ -270,19 +322,30 @@ class LinkEndpoint:
         """Frames due now, in order: replies, parameter values, telemetry."""
         self._sim_us = sim_us
         self.missions.poll(wall_us)
+        codec = self.codec
+        enc = codec.encode
         msgs = self._queue
         self._queue = []
-        msgs.extend(self.params.due())
-        build = self._telemetry.build
-        for msg_id in self.scheduler.due(sim_us):
-            m = build(msg_id, sim_us)
-            if m is not None:
-                msgs.append(m)
-        enc = self.codec.encode
+        params = self.params
+        if params.pending:
+            msgs.extend(params.due())
         frames = [enc(m) for m in msgs]
+        build = self._telemetry.build
+        fast = self._fast if not codec.signing else {}
+        for msg_id in self.scheduler.due(sim_us):
+            f = fast.get(msg_id)
+            if f is not None:
+                frames.append(codec.encode_payload(msg_id, f[1], f[0](sim_us)))
+            else:
+                m = build(msg_id, sim_us)
+                if m is not None:
+                    frames.append(enc(m))
         if self._sink is not None:
-            for f in frames:
-                self._sink(f)
+            for fr in frames:
+                self._sink(fr)
+        self.wake_us = (
+            sim_us if self._queue or params.pending else self.scheduler.next_due_us(sim_us)
+        )
         return frames
 
     def next_timer_us(self, sim_us: int) -> int:

@@ -24,8 +24,7 @@ class TlogWriter:
         """Append one MAVLink frame stamped ``unix_us`` (µs since 1970)."""
         if self._f is None:
             raise ValueError("tlog is closed")
-        self._f.write(_STAMP.pack(unix_us))
-        self._f.write(frame)
+        self._f.write(_STAMP.pack(unix_us) + frame)  # one buffered write per frame
         self.frames += 1
 
     def flush(self) -> None:

@@ -1,0 +1,23 @@
+"""Build hook for the optional C accelerator; all metadata lives in pyproject.toml.
+
+``sim._fastplant`` is ``optional``: without a C compiler or Python headers the build
+prints a warning and the install goes on, and ``sim.plant`` runs its Python reference.
+"""
+
+import sys
+
+from setuptools import Extension, setup
+
+# no fused multiply-add: the C plant must round exactly like the Python reference
+_FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "-fno-fast-math"]
+
+setup(
+    ext_modules=[
+        Extension(
+            "sim._fastplant",
+            sources=["sim/_fastplant.c"],
+            extra_compile_args=_FLAGS,
+            optional=True,
+        )
+    ]
+)
