@@ -1,0 +1,464 @@
+"""A GNSS receiver whose fix is as good or as bad as the sky it sees from where it is.
+
+Each fix: the satellites of the constellation above the elevation mask, minus those whose
+line of sight a building, ridge or the terrain blocks (tree canopy only weakens them);
+their geometry gives the DOP; the position error is a unit Gauss–Markov process scaled by
+UERE x DOP, plus a faster multipath process near reflecting walls, plus a GPS-degraded
+area's extra error; fewer than 4 satellites, an outage or jamming give no fix. Fixes come
+at ``rate_hz`` and are delivered ``latency_s`` after their measurement, as
+:class:`sim.sensors.GnssFix` so the receiver can replace the first simple GNSS model.
+
+Cost: the satellites' directions change by ~0.01 degree per second, so the sky (az, el of
+every satellite, ~70 us with numpy) is recomputed once per ``sky_update_s``; a fix is then
+~10 rays against the world plus a 4x4 inverse (figures in docs/gnss_model.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from sim.gnss_constellation import Constellation, gps_constellation
+from sim.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, GnssFix
+from sim.world import LOS_ATTENUATED, LOS_CLEAR, World, map_grid
+
+if TYPE_CHECKING:
+    from sim.plant import PlantState
+
+Vec3 = tuple[float, float, float]
+Sky = Sequence[tuple[int, float, float]]
+"""(prn, az_rad, el_rad) of satellites above the mask."""
+
+NO_FIX_DOP = 99.99
+"""DOP reported without a fix (NMEA's largest); finite so MAVLink packing never fails."""
+NO_FIX_ACCURACY_M = 999.0
+_SQRT_HALF = math.sqrt(0.5)
+
+
+@dataclass(frozen=True, slots=True)
+class GnssReceiverParams:
+    rate_hz: float = 10.0
+    latency_s: float = 0.1
+    """Receiver + transport delay (PX4's EKF2_GPS_DELAY default is 110 ms)."""
+    elevation_mask_deg: float = 10.0
+    """u-blox default minimum elevation is 10 degrees (CFG-NAVSPG-INFIL_MINELEV)."""
+    uere_m: float = 1.0
+    """User equivalent range error, 1 sigma: eph = UERE x HDOP, epv = UERE x VDOP. With
+    HDOP ~0.9 in open sky that is ~0.6 m per horizontal axis, the figure the first GNSS
+    model (sim.sensors) used; a plain u-blox M8 (2.5 m CEP) corresponds to UERE ~3 m."""
+    pos_corr_time_s: float = 30.0
+    """Correlation time of the atmospheric / orbit / clock part of the error."""
+    multipath_sigma_m: float = 3.0
+    """Horizontal 1-sigma multipath error right against a wall taller than the antenna."""
+    multipath_decay_m: float = 10.0
+    """Multipath exposure falls as exp(-distance / decay) away from a reflector."""
+    multipath_corr_time_s: float = 5.0
+    """Multipath changes faster than the atmosphere (geometry of reflections)."""
+    canopy_uere_factor: float = 3.0
+    """Range error of a satellite seen through tree canopy, relative to a clear one."""
+    range_rate_sigma_m_s: float = 0.05
+    """Doppler range-rate error: velocity sigma per axis = this x DOP (u-blox 0.05 m/s)."""
+    max_pdop: float = 20.0
+    """Above this PDOP a receiver does not report a fix (geometry too poor)."""
+    sky_update_s: float = 1.0
+    """How often the satellite directions are recomputed."""
+
+    def __post_init__(self) -> None:
+        for name in (
+            "rate_hz",
+            "uere_m",
+            "pos_corr_time_s",
+            "multipath_decay_m",
+            "multipath_corr_time_s",
+            "canopy_uere_factor",
+            "max_pdop",
+            "sky_update_s",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"GnssReceiverParams.{name} must be > 0, got {v!r}")
+        for name in ("latency_s", "multipath_sigma_m", "range_rate_sigma_m_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"GnssReceiverParams.{name} must be >= 0, got {v!r}")
+        if not 0.0 <= self.elevation_mask_deg < 90.0:
+            raise ValueError("GnssReceiverParams.elevation_mask_deg must be in [0, 90)")
+
+
+@dataclass(frozen=True, slots=True)
+class Dop:
+    gdop: float
+    pdop: float
+    hdop: float
+    vdop: float
+    tdop: float
+
+
+class SatelliteInfo(NamedTuple):
+    """One tracked satellite (for GPS_STATUS); a NamedTuple because ~10 are made per fix."""
+
+    prn: int
+    az_rad: float
+    el_rad: float
+    snr_db_hz: float
+    """Carrier-to-noise density: ~36 dB-Hz at 10 degrees up to ~48 at zenith, -10 through
+    canopy (typical of a patch antenna; only reported, not used by the error model)."""
+    attenuated: bool
+
+
+def dop(directions: Sequence[tuple[float, float]]) -> Dop | None:
+    """DOPs from (az_rad, el_rad) of the satellites used; None below 4 or when singular.
+
+    Geometry matrix rows (ENU unit vector from receiver to satellite, negated, and 1 for
+    the clock): G = [-cos el sin az, -cos el cos az, -sin el, 1]; Q = (G^T G)^-1;
+    HDOP = sqrt(Q_ee + Q_nn), VDOP = sqrt(Q_uu), PDOP = sqrt(HDOP^2 + VDOP^2),
+    TDOP = sqrt(Q_tt), GDOP = sqrt(PDOP^2 + TDOP^2).
+
+    Plain floats: the 10 sums of G^T G, a 4x4 Cholesky factor L and the diagonal of
+    Q = L^-T L^-1 (~10 us, against ~90 us for numpy's inv and condition number on 4x4)."""
+    if len(directions) < 4:
+        return None
+    a00 = a01 = a02 = a03 = a11 = a12 = a13 = a22 = a23 = 0.0
+    for az, el in directions:
+        ce = math.cos(el)
+        x = -ce * math.sin(az)
+        y = -ce * math.cos(az)
+        z = -math.sin(el)
+        a00 += x * x
+        a01 += x * y
+        a02 += x * z
+        a03 += x
+        a11 += y * y
+        a12 += y * z
+        a13 += y
+        a22 += z * z
+        a23 += z
+    a33 = float(len(directions))
+    # Cholesky A = L L^T; a pivot that vanishes relative to its diagonal means a singular
+    # geometry (e.g. all satellites on one cone about the vertical)
+    eps = 1e-9
+    if a00 <= eps:
+        return None
+    l00 = math.sqrt(a00)
+    l10, l20, l30 = a01 / l00, a02 / l00, a03 / l00
+    p11 = a11 - l10 * l10
+    if p11 <= eps * a11:
+        return None
+    l11 = math.sqrt(p11)
+    l21 = (a12 - l20 * l10) / l11
+    l31 = (a13 - l30 * l10) / l11
+    p22 = a22 - l20 * l20 - l21 * l21
+    if p22 <= eps * a22:
+        return None
+    l22 = math.sqrt(p22)
+    l32 = (a23 - l30 * l20 - l31 * l21) / l22
+    p33 = a33 - l30 * l30 - l31 * l31 - l32 * l32
+    if p33 <= eps * a33:
+        return None
+    l33 = math.sqrt(p33)
+    # W = L^-1 (lower triangular); Q_jj = sum_i W_ij^2
+    w00 = 1.0 / l00
+    w11 = 1.0 / l11
+    w22 = 1.0 / l22
+    w33 = 1.0 / l33
+    w10 = -l10 * w00 * w11
+    w21 = -l21 * w11 * w22
+    w20 = -(l20 * w00 + l21 * w10) * w22
+    w32 = -l32 * w22 * w33
+    w31 = -(l31 * w11 + l32 * w21) * w33
+    w30 = -(l30 * w00 + l31 * w10 + l32 * w20) * w33
+    qe = w00 * w00 + w10 * w10 + w20 * w20 + w30 * w30
+    qn = w11 * w11 + w21 * w21 + w31 * w31
+    qu = w22 * w22 + w32 * w32
+    qt = w33 * w33
+    h2 = qe + qn
+    return Dop(
+        gdop=math.sqrt(h2 + qu + qt),
+        pdop=math.sqrt(h2 + qu),
+        hdop=math.sqrt(h2),
+        vdop=math.sqrt(qu),
+        tdop=math.sqrt(qt),
+    )
+
+
+def sky_view(world: World, sky: Sky, p_ned: Vec3) -> list[SatelliteInfo]:
+    """The satellites of ``sky`` whose line of sight from ``p_ned`` is not blocked."""
+    out: list[SatelliteInfo] = []
+    ray = world.ray_obstruction
+    for prn, az, el in sky:
+        los = ray(p_ned, az, el)
+        if los == LOS_CLEAR:
+            out.append(SatelliteInfo(prn, az, el, 33.0 + 15.0 * math.sin(el), False))
+        elif los == LOS_ATTENUATED:
+            out.append(SatelliteInfo(prn, az, el, 23.0 + 15.0 * math.sin(el), True))
+    return out
+
+
+class GnssReceiver:
+    """One receiver flying through ``world``; nothing here reads a clock."""
+
+    def __init__(
+        self,
+        params: GnssReceiverParams,
+        world: World,
+        rng: np.random.Generator,
+        constellation: Constellation | None = None,
+    ) -> None:
+        self.params = params
+        self.world = world
+        self.constellation = constellation if constellation is not None else gps_constellation()
+        self._rng = rng
+        self._mask_rad = math.radians(params.elevation_mask_deg)
+        self._period_us = round(1e6 / params.rate_hz)
+        self._latency_us = round(params.latency_s * 1e6)
+        self._sky_period_us = round(params.sky_update_s * 1e6)
+        self._sky: list[tuple[int, float, float]] = []
+        self._sky_until_us: int | None = None
+        self._next_us: int | None = None
+        self._pending: deque[GnssFix] = deque()
+        self._wake_us = -1
+        z = rng.standard_normal(6).tolist()
+        self._slow = z[0:3]
+        """Unit-variance Gauss–Markov states (n, e, d) of the slow error."""
+        self._mp = z[3:6]
+        """Unit-variance Gauss–Markov states of the multipath error."""
+        self._last_meas_us: int | None = None
+        origin = world.origin
+        self._last_pos: Vec3 = (origin.lat_deg, origin.lon_deg, origin.alt_m)
+        self.tracked: tuple[SatelliteInfo, ...] = ()
+        """Satellites tracked at the last measurement (for GPS_STATUS)."""
+        self.last_dop: Dop | None = None
+        self.jamming = False
+        """The last measurement was inside a jamming area (PX4 reports a jamming state)."""
+
+    # scheduling (the same contract as SensorSuite.gnss) -------------------------------------
+    def gnss(self, s: PlantState, time_us: int) -> GnssFix | None:
+        """A fix when one is due, else None: drop-in for :meth:`SensorSuite.gnss`."""
+        if time_us < self._wake_us:
+            return None
+        return self.update(s.pos_ned_m, s.vel_ned_m_s, time_us)
+
+    def update(self, pos_ned_m: Vec3, vel_ned_m_s: Vec3, time_us: int) -> GnssFix | None:
+        """Measure at ``rate_hz``; return the newest fix whose latency has elapsed."""
+        if time_us < self._wake_us:
+            return None
+        if self._next_us is None:
+            self._next_us = time_us
+        if time_us >= self._next_us:
+            self._pending.append(self.measure(pos_ned_m, vel_ned_m_s, time_us))
+            self._next_us += self._period_us
+            if self._next_us <= time_us:  # time jumped: resume the cadence from now
+                self._next_us = time_us + self._period_us
+        fix: GnssFix | None = None
+        pending = self._pending
+        lat_us = self._latency_us
+        while pending and pending[0].time_us + lat_us <= time_us:
+            fix = pending.popleft()
+        wake = self._next_us
+        if pending and pending[0].time_us + lat_us < wake:
+            wake = pending[0].time_us + lat_us
+        self._wake_us = wake
+        return fix
+
+    # one measurement ------------------------------------------------------------------------
+    def sky(self, pos_ned_m: Vec3, time_us: int) -> list[tuple[int, float, float]]:
+        """Satellites above the mask (cached for ``sky_update_s``)."""
+        until = self._sky_until_us
+        if until is None or time_us >= until or time_us < until - self._sky_period_us:
+            lat, lon, alt = self.world.origin.to_geodetic(*pos_ned_m)
+            az, el = self.constellation.az_el(lat, lon, alt, time_us * 1e-6)
+            m = self._mask_rad
+            self._sky = [
+                (p, a, e)
+                for p, a, e in zip(self.constellation.prns, az.tolist(), el.tolist(), strict=True)
+                if e > m
+            ]
+            self._sky_until_us = time_us + self._sky_period_us
+        return self._sky
+
+    def measure(self, pos_ned_m: Vec3, vel_ned_m_s: Vec3, time_us: int) -> GnssFix:
+        """The fix the receiver computes for a true position / velocity at ``time_us``."""
+        sp = self.params
+        last = self._last_meas_us
+        dt = 0.0 if last is None or time_us <= last else (time_us - last) * 1e-6
+        self._last_meas_us = time_us
+        z = self._rng.standard_normal(9).tolist()
+        # unit Gauss–Markov states: x <- phi x + sqrt(1 - phi^2) n keeps unit variance
+        phi = math.exp(-dt / sp.pos_corr_time_s)
+        q = math.sqrt(1.0 - phi * phi)
+        sl = self._slow
+        sl[0] = phi * sl[0] + q * z[0]
+        sl[1] = phi * sl[1] + q * z[1]
+        sl[2] = phi * sl[2] + q * z[2]
+        phi = math.exp(-dt / sp.multipath_corr_time_s)
+        q = math.sqrt(1.0 - phi * phi)
+        mp = self._mp
+        mp[0] = phi * mp[0] + q * z[3]
+        mp[1] = phi * mp[1] + q * z[4]
+        mp[2] = phi * mp[2] + q * z[5]
+
+        world = self.world
+        n, e, d = pos_ned_m
+        area = world.degraded_area_at(n, e)
+        self.jamming = area is not None and area.jamming
+        if area is not None and (area.outage or area.jamming):
+            self.tracked = ()
+            self.last_dop = None
+            return self._no_fix(time_us, 0)
+        tracked = sky_view(world, self.sky(pos_ned_m, time_us), pos_ned_m)
+        self.tracked = tuple(tracked)
+        used = len(tracked)
+        g = dop([(s.az_rad, s.el_rad) for s in tracked]) if used >= 4 else None
+        self.last_dop = g
+        if g is None or g.pdop > sp.max_pdop:
+            return self._no_fix(time_us, used)
+
+        n_att = sum(1 for s in tracked if s.attenuated)
+        uere = sp.uere_m * (1.0 + (sp.canopy_uere_factor - 1.0) * n_att / used)
+        base_h = uere * g.hdop
+        base_v = uere * g.vdop
+        extra2 = area.extra_error_m**2 if area is not None else 0.0
+        mpath = sp.multipath_sigma_m * world.multipath_exposure(pos_ned_m, sp.multipath_decay_m)
+        slow_h = math.sqrt(base_h * base_h + extra2) * _SQRT_HALF
+        slow_v = math.sqrt(base_v * base_v + extra2)
+        mp_h = mpath * _SQRT_HALF
+        lat, lon, alt = world.origin.to_geodetic(
+            n + slow_h * sl[0] + mp_h * mp[0],
+            e + slow_h * sl[1] + mp_h * mp[1],
+            d + slow_v * sl[2] + mpath * mp[2],
+        )
+        self._last_pos = (lat, lon, alt)
+        vel_scale = sp.range_rate_sigma_m_s * uere / sp.uere_m
+        svh = vel_scale * g.hdop * _SQRT_HALF
+        svv = vel_scale * g.vdop
+        vn, ve, vd = vel_ned_m_s
+        vel = (vn + svh * z[6], ve + svh * z[7], vd + svv * z[8])
+        return GnssFix(
+            time_us=time_us,
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_amsl_m=alt,
+            vel_ned_m_s=vel,
+            fix_type=GPS_FIX_TYPE_3D_FIX,
+            satellites=used,
+            eph_m=math.sqrt(base_h * base_h + extra2 + mpath * mpath),
+            epv_m=math.sqrt(base_v * base_v + extra2 + mpath * mpath),
+            hdop=g.hdop,
+            vdop=g.vdop,
+            cog_rad=math.atan2(vel[1], vel[0]) % (2.0 * math.pi),
+        )
+
+    def _no_fix(self, time_us: int, satellites: int) -> GnssFix:
+        """No fix: the last position (consumers must look at fix_type), no velocity."""
+        lat, lon, alt = self._last_pos
+        return GnssFix(
+            time_us=time_us,
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_amsl_m=alt,
+            vel_ned_m_s=(0.0, 0.0, 0.0),
+            fix_type=GPS_FIX_TYPE_NO_FIX,
+            satellites=satellites,
+            eph_m=NO_FIX_ACCURACY_M,
+            epv_m=NO_FIX_ACCURACY_M,
+            hdop=NO_FIX_DOP,
+            vdop=NO_FIX_DOP,
+            cog_rad=0.0,
+        )
+
+
+# --- the predicted-HDOP map ----------------------------------------------------------------
+
+
+def hdop_map(
+    world: World,
+    t_s: float,
+    extent_m: float,
+    step_m: float,
+    *,
+    height_agl_m: float = 2.0,
+    mask_deg: float = 10.0,
+    constellation: Constellation | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted HDOP and satellite count on a square grid about home at sim time ``t_s``.
+
+    Rows run south to north (row i at north = -extent + i step), columns west to east; the
+    antenna is ``height_agl_m`` above the terrain. HDOP is NaN where fewer than 4
+    satellites are seen. The sky is computed once at home: across a few kilometres the
+    satellites' directions differ by less than 0.01 degree."""
+    c = constellation if constellation is not None else gps_constellation()
+    o = world.origin
+    sky = c.visible_satellites(o.lat_deg, o.lon_deg, o.alt_m, t_s, mask_deg)
+    coords = map_grid(extent_m, step_m)
+    hd = np.full((len(coords), len(coords)), np.nan)
+    count = np.zeros((len(coords), len(coords)), dtype=np.int64)
+    for i, n in enumerate(coords):
+        for j, e in enumerate(coords):
+            p = (n, e, -(world.terrain_height_m(n, e) + height_agl_m))
+            seen = sky_view(world, sky, p)
+            count[i, j] = len(seen)
+            g = dop([(s.az_rad, s.el_rad) for s in seen])
+            if g is not None:
+                hd[i, j] = g.hdop
+    return hd, count
+
+
+def write_hdop_png(
+    path: Path | str,
+    world: World,
+    hdop: np.ndarray,
+    count: np.ndarray,
+    extent_m: float,
+    title: str = "",
+) -> None:
+    """Two panels (HDOP, satellites) with obstacle, no-fly and degraded outlines.
+    Needs matplotlib (not a runtime dependency of hexsitl)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6), constrained_layout=True)
+    ext = (-extent_m, extent_m, -extent_m, extent_m)  # x = east, y = north
+    panels = (
+        (hdop, "HDOP (white: no fix)", "viridis", 0.5, 3.0),
+        (count, "satellites tracked", "magma", 0.0, float(max(1, count.max()))),
+    )
+    for ax, (data, label, cmap, vmin, vmax) in zip(axes, panels, strict=True):
+        im = ax.imshow(data, origin="lower", extent=ext, cmap=cmap, vmin=vmin, vmax=vmax)
+        fig.colorbar(im, ax=ax, shrink=0.8, label=label)
+        for ob in world.scenario.obstacles:
+            xs = [v[1] for v in ob.polygon_ne_m] + [ob.polygon_ne_m[0][1]]
+            ys = [v[0] for v in ob.polygon_ne_m] + [ob.polygon_ne_m[0][0]]
+            style = "g-" if ob.kind == "canopy" else "w-"
+            ax.plot(xs, ys, style, lw=1.0)
+        for a in world.scenario.degraded_areas:
+            xs = [v[1] for v in a.polygon_ne_m] + [a.polygon_ne_m[0][1]]
+            ys = [v[0] for v in a.polygon_ne_m] + [a.polygon_ne_m[0][0]]
+            ax.plot(xs, ys, "c--", lw=1.0)
+        for z in world.scenario.no_fly_zones:
+            if z.polygon_ne_m is not None:
+                xs = [v[1] for v in z.polygon_ne_m] + [z.polygon_ne_m[0][1]]
+                ys = [v[0] for v in z.polygon_ne_m] + [z.polygon_ne_m[0][0]]
+                ax.plot(xs, ys, "r-", lw=1.2)
+            elif z.center_ne_m is not None:
+                ax.add_patch(
+                    plt.Circle(
+                        (z.center_ne_m[1], z.center_ne_m[0]), z.radius_m, fill=False, color="r"
+                    )
+                )
+        ax.plot([0.0], [0.0], "r+", ms=10)
+        ax.set_xlabel("east of home (m)")
+        ax.set_ylabel("north of home (m)")
+        ax.set_xlim(-extent_m, extent_m)
+        ax.set_ylim(-extent_m, extent_m)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(str(path), dpi=100)
+    plt.close(fig)
