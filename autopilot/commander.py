@@ -400,8 +400,15 @@ class Commander:
             return self._reject("Orbit mode needs DO_ORBIT")
         return self._request_mode(mode, est, now_us)
 
-    def _command_position(self, req: CommandRequest, est: Estimate) -> Vec3:
-        """Target of DO_REPOSITION / DO_ORBIT centre: x/y/z with "current" defaults."""
+    def _command_position(
+        self, req: CommandRequest, est: Estimate, *, honour_frame: bool = True
+    ) -> Vec3:
+        """Target of DO_REPOSITION / DO_ORBIT centre: x/y/z with "current" defaults.
+
+        ``honour_frame=False`` reads z as AMSL whatever the frame, as PX4 does for every
+        COMMAND_INT: MAVSDK's ``do_orbit`` sends an AMSL altitude in the frame it leaves at
+        its default, GLOBAL_RELATIVE_ALT.
+        """
         x, y, z = req.params[4], req.params[5], req.params[6]
         here = est.pos_ned_m
         if req.is_int:
@@ -420,7 +427,7 @@ class Commander:
             n, e, _ = self._origin.to_ned(lat, lon, self._origin.alt_m)
         if not _finite(z):
             d = here[2]
-        elif req.is_int and req.frame in RELATIVE_FRAMES:
+        elif honour_frame and req.is_int and req.frame in RELATIVE_FRAMES:
             d = self.home_ned_m[2] - z
         else:
             d = self._origin.alt_m - z
@@ -451,7 +458,7 @@ class Commander:
         if reason is not None:
             return self._reject(reason)
         radius, speed, yaw_b = req.params[0], req.params[1], req.params[2]
-        center = self._command_position(req, est)
+        center = self._command_position(req, est, honour_frame=False)
         prev = self._orbit if self.mode is FlightMode.ORBIT else None
         x, y = req.params[4], req.params[5]
         keep_center = prev is not None and (

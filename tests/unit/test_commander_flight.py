@@ -210,6 +210,20 @@ def test_orbit_circles_at_the_radius() -> None:
     assert abs(sim.alt_m - 10.0) < 0.1
 
 
+def test_orbit_altitude_is_amsl_even_in_the_relative_frame_mavsdk_sends() -> None:
+    # MAVSDK's do_orbit leaves COMMAND_INT.frame at GLOBAL_RELATIVE_ALT (3) and puts the AMSL
+    # altitude in z; PX4 reads z as AMSL whatever the frame. Read as relative, z = home + 12
+    # would send the vehicle about 500 m up.
+    sim = airborne(10.0)
+    lat, lon, _ = sim.origin.to_geodetic(20.0, 0.0, 0.0)
+    z_amsl = sim.origin.alt_m + 12.0  # home is at the origin's altitude: 12 m above home
+    req = command(ORBIT, 10.0, 2.0, 0, NAN, lat * 1e7, lon * 1e7, z_amsl, is_int=True, frame=3)
+    assert sim.do(req) == ACCEPTED
+    sim.run(25)
+    assert abs(sim.alt_m - 12.0) < 0.1
+    assert abs(math.hypot(sim.vehicle.pos[0] - 20.0, sim.vehicle.pos[1]) - 10.0) < 0.3
+
+
 def test_orbit_rejected_on_the_ground() -> None:
     sim = Sim()
     sim.do(command(ARM, 1))
