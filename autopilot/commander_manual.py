@@ -16,11 +16,11 @@ from typing import Any
 
 from autopilot.estimate import Estimate
 from autopilot.flight_tasks import VERTICAL_ACC_M_S2, stopping_point
-from autopilot.offboard import quat_from_euler
 from autopilot.params import ParamStore
 from autopilot.px4_modes import FlightMode
 from autopilot.setpoint import ControlMode, Setpoint
 from sim.geodesy import wrap_pi
+from sim.rotation import quat_from_euler
 
 NAN = math.nan
 STICK_DEADZONE = 0.1  # PX4 MPC_HOLD_DZ: centred sticks inside this hold position

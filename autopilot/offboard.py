@@ -83,21 +83,6 @@ def _finite_or_nan(vals: tuple[float, ...]) -> bool:
     return not any(math.isinf(x) for x in vals)
 
 
-def quat_from_euler(
-    roll_rad: float, pitch_rad: float, yaw_rad: float
-) -> tuple[float, float, float, float]:
-    """ZYX Euler angles to the body->earth quaternion (w, x, y, z)."""
-    cr, sr = math.cos(0.5 * roll_rad), math.sin(0.5 * roll_rad)
-    cp, sp = math.cos(0.5 * pitch_rad), math.sin(0.5 * pitch_rad)
-    cy, sy = math.cos(0.5 * yaw_rad), math.sin(0.5 * yaw_rad)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
 class OffboardInput:
     """The latest offboard setpoint and when it arrived."""
 
