@@ -10,6 +10,7 @@ on sim time; retries that wait on the peer run on wall time, so speed-ups cannot
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable
 from typing import Protocol
 
@@ -58,6 +59,11 @@ CMD_SET_MESSAGE_INTERVAL = mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 CMD_REQUEST_MESSAGE = mavlink2.MAV_CMD_REQUEST_MESSAGE  # 512
 CMD_REQUEST_AUTOPILOT_CAPABILITIES = mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES  # 520
 CMD_GET_HOME_POSITION = mavlink2.MAV_CMD_GET_HOME_POSITION  # 410, legacy
+
+
+# What packing a message can raise when a field's value does not fit (NaN in an int field,
+# an int out of range): the message is dropped and counted, the link goes on.
+_ENCODE_ERRORS = (struct.error, ValueError, OverflowError, TypeError)
 
 
 class TelemetrySource(Protocol):
@@ -142,6 +148,7 @@ class LinkEndpoint:
         )
         self._statustext_id = 0
         self.dropped = 0
+        self.encode_errors = 0
         get_fast = getattr(telemetry, "payload_builders", None)
         self._fast: PayloadBuilders = get_fast() if get_fast is not None else {}
         self.wake_us = 0
@@ -329,17 +336,25 @@ class LinkEndpoint:
         params = self.params
         if params.pending:
             msgs.extend(params.due())
-        frames = [enc(m) for m in msgs]
+        frames: list[bytes] = []
+        for m in msgs:
+            try:
+                frames.append(enc(m))
+            except _ENCODE_ERRORS:
+                self.encode_errors += 1  # a value that does not fit its field: drop it
         build = self._telemetry.build
         fast = self._fast if not codec.signing else {}
         for msg_id in self.scheduler.due(sim_us):
             f = fast.get(msg_id)
-            if f is not None:
-                frames.append(codec.encode_payload(msg_id, f[1], f[0](sim_us)))
-            else:
-                m = build(msg_id, sim_us)
-                if m is not None:
-                    frames.append(enc(m))
+            try:
+                if f is not None:
+                    frames.append(codec.encode_payload(msg_id, f[1], f[0](sim_us)))
+                else:
+                    m = build(msg_id, sim_us)
+                    if m is not None:
+                        frames.append(enc(m))
+            except _ENCODE_ERRORS:
+                self.encode_errors += 1
         if self._sink is not None:
             for fr in frames:
                 self._sink(fr)

@@ -11,6 +11,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 US_PER_S = 1_000_000
 MIN_INTERVAL_US = 1_000  # at most 1 kHz per stream
+MAX_INTERVAL_US = 2**31 - 1  # MESSAGE_INTERVAL.interval_us is an int32
 
 # msg id -> default rate in Hz (PX4 "onboard"-like, trimmed to what this vehicle has)
 DEFAULT_RATES_HZ: dict[int, float] = {
@@ -58,6 +59,8 @@ class TelemetryScheduler:
             return mavlink2.MAV_RESULT_DENIED
         if interval_us != interval_us:  # NaN
             return mavlink2.MAV_RESULT_DENIED
+        if not -1.0 <= interval_us <= MAX_INTERVAL_US:
+            return mavlink2.MAV_RESULT_DENIED  # MESSAGE_INTERVAL carries an int32
         iv = int(interval_us)
         if iv == -1:
             self._intervals_us.pop(msg_id, None)
