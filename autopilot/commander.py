@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Literal
 
 from autopilot.commander_events import (
     ACCEPTED,
     DENIED,
     SEV_CRITICAL,
+    SEV_EMERGENCY,
     SEV_INFO,
     SEV_WARNING,
     TEMPORARILY_REJECTED,
@@ -29,21 +31,24 @@ from autopilot.commander_events import (
 )
 from autopilot.commander_manual import ManualInput, Sticks, StickTask
 from autopilot.commander_params import (
+    DLL_DISABLED,
     OBL_ALTITUDE,
-    OBL_DISARM,
-    OBL_LAND,
     OBL_MANUAL,
     OBL_POSITION,
-    OBL_RETURN,
-    OBL_TERMINATE,
-    RCL_DISABLED,
-    RCL_DISARM,
-    RCL_HOLD,
-    RCL_LAND,
-    RCL_RETURN,
-    RCL_TERMINATE,
 )
 from autopilot.estimate import Estimate
+from autopilot.failsafe import (
+    ACTION_RANK,
+    DLL_ACTIONS,
+    OBL_ACTIONS,
+    RCL_ACTIONS,
+    Action,
+    BatteryLevel,
+    LinkMonitor,
+    PositionMonitor,
+    battery_action,
+    battery_level,
+)
 from autopilot.flight_tasks import (
     LandDescent,
     LegTracker,
@@ -108,6 +113,17 @@ RELATIVE_FRAMES = frozenset({3, 6, 10, 11})
 ORBIT_DEFAULT_RADIUS_M = 10.0
 ORBIT_DEFAULT_SPEED_M_S = 1.0  # PX4 FlightTaskOrbit's default tangential speed
 DT_MAX_S = 0.2
+DEFAULT_POS_FS_EPH_M = 5.0  # PX4's COM_POS_FS_EPH default, when no module declares it
+
+# what the battery levels say (PX4's commander_failsafe_enter_*_bat events) and how loud
+BATTERY_TEXTS: dict[BatteryLevel, tuple[int, str]] = {
+    BatteryLevel.LOW: (SEV_WARNING, "Low battery level, return advised"),
+    BatteryLevel.CRITICAL: (SEV_CRITICAL, "Critical battery level, land now"),
+    BatteryLevel.EMERGENCY: (SEV_EMERGENCY, "Emergency battery level, land immediately"),
+}
+BATTERY_CAUSES = {BatteryLevel.CRITICAL: "critical battery", BatteryLevel.EMERGENCY:
+                  "emergency battery"}  # fmt: skip
+FALLBACK_VERBS = {"return": "returning", "hold": "holding position", "land": "landing"}
 
 
 def _finite(v: float) -> bool:
@@ -134,6 +150,21 @@ class Commander:
         self.home_yaw_rad = 0.0
         self._outbox: list[Outbound] = []
         self._peer_us: int | None = None
+        # failsafe inputs and their state (see _check_failsafes)
+        self._link = LinkMonitor()
+        self._position = PositionMonitor()
+        self._position_failsafe = False  # a position-loss failsafe fired and was announced
+        self.battery_remaining = NAN  # 0..1 as the battery model last said
+        self.battery_voltage_v = NAN
+        self.battery_level = BatteryLevel.NONE
+        self._battery_announced = BatteryLevel.NONE
+        self._battery_at_arming = BatteryLevel.NONE
+        # COM_POS_FS_EPH is declared by the EKF's module (autopilot/ekf_params.py) when that
+        # is registered; read by name, PX4's default otherwise
+        self._max_eph_m = (
+            params.get("COM_POS_FS_EPH") if "COM_POS_FS_EPH" in params else DEFAULT_POS_FS_EPH_M
+        )
+        params.on_change(self._on_param_change)
         self._est: Estimate | None = None
         self._last_us = -1
         self._landed_since_us = 0
@@ -169,6 +200,10 @@ class Commander:
             CMD_INJECT_FAILURE: self._cmd_inject_failure,
             CMD_DO_FLIGHTTERMINATION: self._cmd_flight_termination,
         }
+
+    def _on_param_change(self, name: str, value: float) -> None:
+        if name == "COM_POS_FS_EPH":
+            self._max_eph_m = value
 
     # ---- read-only state for telemetry ----------------------------------------------------
 
@@ -295,6 +330,41 @@ class Commander:
 
     def _peer_now(self, now_us: int) -> int:
         return now_us if self._peer_us is None else self._peer_us
+
+    def on_gcs_heartbeat(self, peer_wall_us: int) -> None:
+        """A HEARTBEAT from a ground station (MAV_TYPE_GCS) on any link, at wall time ``us``.
+
+        Starts data-link-loss supervision (COM_DL_LOSS_T, NAV_DLL_ACT); after a loss it is
+        announced as regained. The failsafe mode itself stays until the user changes mode,
+        as PX4's (ClearCondition::OnModeChangeOrDisarm).
+        """
+        if self._peer_us is None or peer_wall_us > self._peer_us:
+            self._peer_us = peer_wall_us
+        if self._link.heartbeat(peer_wall_us, max(self._last_us, 0)):
+            self._outbox.append(StatusText(SEV_INFO, "Data link regained"))
+
+    @property
+    def gcs_connected(self) -> bool:
+        """A GCS heartbeat was seen and is not older than COM_DL_LOSS_T."""
+        return self._link.seen and not self._link.lost
+
+    def on_battery(self, remaining_frac: float, voltage_v: float, now_us: int) -> None:
+        """The battery model's state of charge (0..1) and voltage, at 1-5 Hz.
+
+        The warning level (BAT_LOW_THR, BAT_CRIT_THR, BAT_EMERGEN_THR) is worked out here;
+        the next :meth:`update` announces it and acts on it (COM_LOW_BAT_ACT). Values that
+        are not finite (unknown charge) are ignored.
+        """
+        if not (_finite(remaining_frac) and 0.0 <= remaining_frac <= 1.0):
+            return
+        self.battery_remaining = remaining_frac
+        if _finite(voltage_v):
+            self.battery_voltage_v = voltage_v
+        g = self._params.get
+        self.battery_level = battery_level(
+            remaining_frac, g("BAT_LOW_THR"), g("BAT_CRIT_THR"), g("BAT_EMERGEN_THR"),
+            self.battery_level,
+        )  # fmt: skip
 
     def on_vehicle_message(self, msg: object, est: Estimate, now_us: int) -> None:
         """Offboard setpoints and MANUAL_CONTROL; anything else is ignored."""
@@ -621,6 +691,10 @@ class Commander:
             return "Arming denied: no local position"
         if mode.prevents_arming:
             return f"Arming denied: {mode.label} mode prevents arming"
+        if self.battery_level >= BatteryLevel.CRITICAL:
+            return "Arming denied: low battery"
+        if self._params.get_int("NAV_DLL_ACT") != DLL_DISABLED and not self.gcs_connected:
+            return "Arming denied: no connection to the ground control station"
         if mode is FlightMode.MISSION:
             if self.mission.total == 0:
                 return "Arming denied: no valid mission"
@@ -652,6 +726,10 @@ class Commander:
     def _arm(self, est: Estimate, now_us: int) -> None:
         self.armed = True
         self._taken_off = False
+        # PX4: a level already reached at arming only warns (announced on the next tick)
+        self._battery_at_arming = self.battery_level
+        self._battery_announced = BatteryLevel.NONE
+        self._position_failsafe = False
         self._landed_since_us = now_us
         if est.global_position_valid:
             self._set_home(est.pos_ned_m, est.yaw_rad)
@@ -685,7 +763,7 @@ class Commander:
 
     def _mode_refusal(self, mode: FlightMode, est: Estimate, now_us: int) -> str | None:
         label = mode.label
-        if mode.needs_global_position and not est.global_position_valid:
+        if mode.needs_global_position and not self._global_ok(est):
             return f"{label} mode denied: no global position"
         if mode in (FlightMode.RTL, FlightMode.LAND) and not self.armed:
             return f"{label} mode denied: vehicle not armed"
@@ -732,14 +810,19 @@ class Commander:
             self._takeoff_leg = None
 
     def _switch(
-        self, mode: FlightMode, est: Estimate, now_us: int, text: str | None = None
+        self,
+        mode: FlightMode,
+        est: Estimate,
+        now_us: int,
+        text: str | None = None,
+        severity: int = SEV_WARNING,
     ) -> None:
         """Enter ``mode`` now (commands and failsafes); ``text`` is announced."""
         if mode is not self.mode:
             self._leave(self.mode)
         self.mode = mode
         if text is not None:
-            self._outbox.append(StatusText(SEV_WARNING, text))
+            self._outbox.append(StatusText(severity, text))
         self._activate(mode, est, now_us)
 
     def _activate(self, mode: FlightMode, est: Estimate, now_us: int) -> None:
@@ -864,73 +947,159 @@ class Commander:
             self._set_home(self._origin.to_ned(lat, lon, alt), self.home_yaw_rad)
 
     # ---- failsafes ------------------------------------------------------------------------
+    #
+    # Each failsafe is a trigger (an edge: it fires once when its condition appears) and an
+    # action from its parameter's table (autopilot/failsafe.py). The action switches the mode,
+    # announced by a STATUSTEXT; the user may switch away afterwards and the failsafe does not
+    # fire again until its condition clears and comes back (or, for the battery, worsens).
+    # Actions degrade as PX4's: Hold or Return without a global position land; Land without
+    # a local position descends (still AUTO.LAND, as PX4 reports Descend).
 
-    def _fallback(self, action: str, est: Estimate, now_us: int, why: str) -> None:
+    def _global_ok(self, est: Estimate) -> bool:
+        return est.global_position_valid and self._position.good
+
+    def _fallback(
+        self, action: Action, est: Estimate, now_us: int, why: str, severity: int = SEV_CRITICAL
+    ) -> None:
         """Switch for a failsafe: 'hold', 'return', 'land', 'disarm' (degrading as PX4)."""
         if action == "disarm":
-            self._outbox.append(StatusText(SEV_CRITICAL, f"{why}: disarming"))
+            self._outbox.append(StatusText(SEV_CRITICAL, f"{why}, disarming"))
             self._disarm("failsafe")
             return
-        if action == "return" and est.global_position_valid and self.home_valid:
-            self._switch(FlightMode.RTL, est, now_us, f"{why}: returning")
+        if action in ("none", "warn"):
             return
-        if action in ("hold", "return") and est.global_position_valid:
-            self._switch(FlightMode.LOITER, est, now_us, f"{why}: holding position")
-            return
-        self._switch(FlightMode.LAND, est, now_us, f"{why}: landing")
+        global_ok = self._global_ok(est)
+        if action == "return" and global_ok and self.home_valid:
+            mode = FlightMode.RTL
+        elif action in ("hold", "return") and global_ok:
+            mode, action = FlightMode.LOITER, "hold"
+        else:
+            mode, action = FlightMode.LAND, "land"
+        verb = FALLBACK_VERBS[action]
+        if mode is FlightMode.LAND and not est.local_position_valid:
+            verb = "descending"
+        self._switch(mode, est, now_us, f"{why}, {verb}", severity)
 
-    def _offboard_loss_action(self, now_us: int) -> str:
+    def _failsafe(self, action: Action, est: Estimate, now_us: int, why: str) -> None:
+        """A triggered failsafe in flight: act unless the vehicle already does as much.
+
+        PX4's UX rule: already landing, a Return or Hold failsafe only warns; already
+        returning, a Return failsafe does not restart the return.
+        """
+        if action in ("none", "warn"):
+            return
+        mode = self.mode
+        busy = (mode is FlightMode.LAND and ACTION_RANK[action] <= ACTION_RANK["land"]) or (
+            mode is FlightMode.RTL and action == "return"
+        )
+        if busy:
+            self._outbox.append(StatusText(SEV_CRITICAL, f"{why}, continuing {mode.label}"))
+            return
+        self._fallback(action, est, now_us, why)
+
+    def _offboard_loss_action(self, now_us: int) -> Action | Literal["sticks"]:
         act = self._params.get_int("COM_OBL_RC_ACT")
         sticks = self.manual.fresh(self._peer_now(now_us), self._params.get("COM_RC_LOSS_T"))
         if act in (OBL_POSITION, OBL_ALTITUDE, OBL_MANUAL):
             return "sticks" if sticks else "hold"
-        return {
-            OBL_RETURN: "return",
-            OBL_LAND: "land",
-            OBL_TERMINATE: "disarm",
-            OBL_DISARM: "disarm",
-        }.get(act, "hold")
+        return OBL_ACTIONS.get(act, "hold")
+
+    def _check_offboard_loss(self, est: Estimate, now_us: int) -> None:
+        p = self._params
+        action = self._offboard_loss_action(now_us)
+        if action == "sticks":
+            target = {
+                OBL_POSITION: FlightMode.POSCTL,
+                OBL_ALTITUDE: FlightMode.ALTCTL,
+            }.get(p.get_int("COM_OBL_RC_ACT"), FlightMode.STABILIZED)
+            if target is FlightMode.POSCTL and not est.local_position_valid:
+                target = FlightMode.ALTCTL
+            why = f"Failsafe: offboard lost, switching to {target.label}"
+            self._switch(target, est, now_us, why, SEV_CRITICAL)
+        elif self.armed and not self.landed:
+            self._fallback(action, est, now_us, "Failsafe: offboard lost")
+        else:
+            self._switch(FlightMode.LOITER, est, now_us, "Failsafe: offboard lost, holding")
+
+    def _check_battery(self, est: Estimate, now_us: int) -> None:
+        """Announce a new battery level; at critical/emergency act per COM_LOW_BAT_ACT."""
+        level = self.battery_level
+        announced = self._battery_announced
+        self._battery_announced = level
+        if level < announced:
+            if level == BatteryLevel.NONE:
+                self._outbox.append(StatusText(SEV_INFO, "Battery level recovered"))
+            return
+        severity, text = BATTERY_TEXTS[level]
+        self._outbox.append(StatusText(severity, text))
+        if level <= self._battery_at_arming or self.landed:
+            return  # PX4: only a level worse than at arming triggers the action
+        action = battery_action(self._params.get_int("COM_LOW_BAT_ACT"), level)
+        self._failsafe(action, est, now_us, f"Failsafe: {BATTERY_CAUSES.get(level, 'battery')}")
+
+    def _on_link_lost(self, est: Estimate, now_us: int) -> None:
+        self._outbox.append(StatusText(SEV_WARNING, "Connection to ground station lost"))
+        action = DLL_ACTIONS.get(self._params.get_int("NAV_DLL_ACT"), "none")
+        # PX4 ignores the loss when disarmed and while landing (dll_loss_ignored_land)
+        if not self.armed or self.landed or self.mode is FlightMode.LAND:
+            return
+        self._failsafe(action, est, now_us, "Failsafe: data link lost")
+
+    def _check_position(self, est: Estimate, now_us: int, global_ok: bool) -> None:
+        """A mode that cannot fly without the position it has lost falls back (PX4's mode
+        fallback): Position -> Altitude; the auto modes -> Land (descending without a local
+        position); offboard position setpoints -> Land. When the position returns the
+        failsafe mode stays until the user switches (announced)."""
+        mode = self.mode
+        local_ok = est.local_position_valid
+        if mode.needs_global_position and not global_ok:
+            why = "Failsafe: no global position" if local_ok else "Failsafe: no position"
+            self._position_failsafe = True
+            self._fallback("land", est, now_us, why)
+        elif mode is FlightMode.POSCTL and not local_ok:
+            self._position_failsafe = True
+            self._switch(
+                FlightMode.ALTCTL, est, now_us,
+                "Failsafe: no local position, switching to Altitude", SEV_CRITICAL,
+            )  # fmt: skip
+        elif mode is FlightMode.OFFBOARD and not local_ok and self.offboard.needs_position():
+            self._position_failsafe = True
+            self._fallback("land", est, now_us, "Failsafe: no local position")
+        elif self._position_failsafe and global_ok and local_ok:
+            self._position_failsafe = False
+            self._outbox.append(
+                StatusText(SEV_INFO, f"Global position regained, staying in {mode.label}")
+            )
 
     def _check_failsafes(self, est: Estimate, now_us: int) -> None:
-        mode = self.mode
         p = self._params
+        global_ok = self._position.update(
+            est.global_position_valid, est.eph_m, self._max_eph_m, now_us
+        )
+        global_ok = global_ok and est.global_position_valid
+        if self.battery_level != self._battery_announced and self.armed:
+            self._check_battery(est, now_us)
+        link = self._link
+        if (
+            link.seen
+            and not link.lost
+            and link.check(self._peer_now(now_us), now_us, p.get("COM_DL_LOSS_T"))
+        ):
+            self._on_link_lost(est, now_us)
+        mode = self.mode
         if mode is FlightMode.OFFBOARD and not self.offboard.fresh(
             self._peer_now(now_us), p.get("COM_OF_LOSS_T")
         ):
-            action = self._offboard_loss_action(now_us)
-            if action == "sticks":
-                target = {
-                    OBL_POSITION: FlightMode.POSCTL,
-                    OBL_ALTITUDE: FlightMode.ALTCTL,
-                }.get(p.get_int("COM_OBL_RC_ACT"), FlightMode.STABILIZED)
-                if target is FlightMode.POSCTL and not est.local_position_valid:
-                    target = FlightMode.ALTCTL
-                self._switch(target, est, now_us, f"Offboard lost: switching to {target.label}")
-            elif self.armed and not self.landed:
-                self._fallback(action, est, now_us, "Offboard lost")
-            else:
-                self._switch(FlightMode.LOITER, est, now_us, "Offboard lost: holding")
+            self._check_offboard_loss(est, now_us)
             return
         if not self.armed or self.landed:
             return
         if mode.is_manual and not self.manual.fresh(self._peer_now(now_us), p.get("COM_RC_LOSS_T")):
-            act = p.get_int("NAV_RCL_ACT")
-            if act != RCL_DISABLED:
-                action = {
-                    RCL_HOLD: "hold",
-                    RCL_RETURN: "return",
-                    RCL_LAND: "land",
-                    RCL_TERMINATE: "disarm",
-                    RCL_DISARM: "disarm",
-                }.get(act, "hold")
-                self._fallback(action, est, now_us, "Manual control lost")
+            action = RCL_ACTIONS.get(p.get_int("NAV_RCL_ACT"), "hold")
+            if action != "none":
+                self._fallback(action, est, now_us, "Failsafe: manual control lost")
             return
-        needs_pos = mode.needs_global_position or mode is FlightMode.POSCTL
-        pos_ok = est.local_position_valid and (
-            est.global_position_valid or not mode.needs_global_position
-        )
-        if needs_pos and not pos_ok:
-            self._switch(FlightMode.LAND, est, now_us, "Navigation failure: position lost, landing")
+        self._check_position(est, now_us, global_ok)
 
     # ---- tick -----------------------------------------------------------------------------
 

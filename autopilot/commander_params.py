@@ -26,6 +26,20 @@ RCL_LAND = 3
 RCL_TERMINATE = 5
 RCL_DISARM = 6
 
+# NAV_DLL_ACT values (PX4 enumeration; 4 was the Outback Challenge mode, gone from PX4)
+DLL_DISABLED = 0
+DLL_HOLD = 1
+DLL_RETURN = 2
+DLL_LAND = 3
+DLL_TERMINATE = 5
+DLL_DISARM = 6
+
+# COM_LOW_BAT_ACT values (PX4 enumeration)
+LOW_BAT_WARNING = 0
+LOW_BAT_RETURN = 1
+LOW_BAT_LAND = 2
+LOW_BAT_RETURN_OR_LAND = 3
+
 PARAMS: tuple[ParamDef, ...] = (
     # --- arming / disarming -------------------------------------------------------------
     ParamDef("COM_DISARM_LAND", 2.0, -1.0, 20.0, "s",
@@ -46,6 +60,15 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("NAV_RCL_ACT", 2, 0, 6, "",
              "Manual-control loss action in stick modes: 0 none, 1 Hold, 2 Return, 3 Land, "
              "5 Terminate, 6 Disarm", True),
+    # --- data-link loss and battery ------------------------------------------------------
+    ParamDef("COM_DL_LOSS_T", 10.0, 5.0, 300.0, "s",
+             "No GCS HEARTBEAT for this long (wall clock and sim clock) is a data-link loss"),
+    ParamDef("NAV_DLL_ACT", 0, 0, 6, "",
+             "Data-link loss action when armed, once a GCS was seen: 0 none, 1 Hold, 2 Return, "
+             "3 Land, 5 Terminate, 6 Disarm (PX4 SITL's x500 airframe sets 2)", True),
+    ParamDef("COM_LOW_BAT_ACT", 0, 0, 3, "",
+             "Battery failsafe: 0 warn only, 1 Return, 2 Land at critical, 3 Return at "
+             "critical and Land at emergency (levels: BAT_*_THR)", True),
     # --- land detector ------------------------------------------------------------------
     ParamDef("LNDMC_Z_VEL_MAX", 0.25, 0.1, 1.0, "m/s",
              "Landed only while the climb rate stays below this"),

@@ -206,7 +206,13 @@ def land_descent_rate_m_s(params: ParamStore, height_m: float) -> float:
 
 
 class LandDescent:
-    """Descend at the landing speed profile over a fixed horizontal point."""
+    """Descend at the landing speed profile over a fixed horizontal point.
+
+    Without a local position there is no point to hold: :meth:`step` then flies PX4's
+    Descend (FlightTaskDescend) as far as this cascade can: MPC_LAND_SPEED down, no
+    horizontal position target. PX4 commands zero tilt; the cascade here always closes the
+    horizontal velocity loop, so it brakes on the dead-reckoned velocity instead.
+    """
 
     __slots__ = ("_e", "_n", "yaw_rad")
 
@@ -215,7 +221,21 @@ class LandDescent:
         self._e = east_m
         self.yaw_rad = yaw_rad
 
+    def descend(self, params: ParamStore) -> Setpoint:
+        vz = params.get("MPC_LAND_SPEED")
+        return Setpoint(
+            ControlMode.VELOCITY,
+            vel_ned_m_s=(0.0, 0.0, vz),
+            yaw_rad=self.yaw_rad,
+            max_descent_m_s=vz,
+        )
+
     def step(self, est: Estimate, params: ParamStore, home_ned: Vec3) -> Setpoint:
+        if not est.local_position_valid:
+            self._n = NAN  # re-anchor where the position comes back, never fly back
+            return self.descend(params)
+        if self._n != self._n:
+            self._n, self._e = est.pos_ned_m[0], est.pos_ned_m[1]
         vz = land_descent_rate_m_s(params, height_above_m(est, home_ned))
         return Setpoint(
             ControlMode.POSITION,

@@ -254,7 +254,7 @@ def test_offboard_body_velocity_is_rotated_by_yaw_and_loss_falls_back_to_hold() 
     # COM_OF_LOSS_T = 1 s, COM_OBL_RC_ACT = 0 (Position) without sticks -> Hold
     assert abs((sim.now_us - stop_us) * 1e-6 - 1.0) < 0.05
     assert sim.cmdr.mode is FlightMode.LOITER
-    assert any(t.startswith("Offboard lost") for t in sim.texts)
+    assert any(t.startswith("Failsafe: offboard lost") for t in sim.texts)
     sim.run(5)
     assert math.hypot(*sim.vehicle.vel[:2]) < 0.05  # stopped and holding
 
@@ -326,7 +326,7 @@ def test_manual_control_loss_in_position_mode_triggers_return() -> None:
     sim.do(command(SET_MODE, 1, 3))
     sim.run(1.0)  # COM_RC_LOSS_T = 0.5 s, NAV_RCL_ACT = 2 (Return)
     assert sim.cmdr.mode is FlightMode.RTL
-    assert "Manual control lost: returning" in sim.texts
+    assert "Failsafe: manual control lost, returning" in sim.texts
 
 
 def test_hold_request_while_repositioning_is_idempotent() -> None:
@@ -362,7 +362,7 @@ def test_position_lost_in_hold_lands() -> None:
     sim.flags["global_position_valid"] = False
     sim.tick()
     assert sim.cmdr.mode is FlightMode.LAND
-    assert "Navigation failure: position lost, landing" in sim.texts
+    assert "Failsafe: no global position, landing" in sim.texts
 
 
 def test_reposition_from_the_ground_climbs_first() -> None:
