@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from sim.geodesy import PX4_SITL_HOME, GeoOrigin
+from sim.geodesy import GeoOrigin
 
 
 class ConfigError(ValueError):
@@ -43,10 +43,26 @@ def _parse_speedup(text: str) -> float | None:
 
 
 def _add_run_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--home", default=None, help="LAT,LON,ALT_M (default PX4 SITL's Zurich home)")
+    p.add_argument(
+        "--home",
+        default=None,
+        help="LAT,LON,ALT_M (default: the scenario's home); the scenario's map moves with it",
+    )
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="world TOML: obstacles, GPS-degraded areas, wind, seed (default: the shipped "
+        "sim/scenarios/default.toml; fields in docs/gnss_model.md)",
+    )
     p.add_argument("--speedup", default="1", help="1 (real time), N, or max (lockstep)")
     p.add_argument("--instance", type=int, default=0, help="instance i: sysid 1+i, ports +i")
-    p.add_argument("--seed", type=int, default=0, help="seed of every random process")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="run seed; every random process spawns from SeedSequence([seed, scenario seed])",
+    )
     p.add_argument("--params", type=Path, default=None, help="parameter file (TOML or NAME VALUE)")
     p.add_argument("--vehicle", type=Path, default=None, help="vehicle parameter TOML file")
     p.add_argument("--mission", type=Path, default=None, help="QGC .plan to preload")
@@ -90,8 +106,20 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from autopilot.params import ParamError, default_store
     from autopilot.vehicle import Vehicle, VehicleConfig
     from sim.vehicle_params import DEFAULT_VEHICLE, load_vehicle_params
+    from sim.world import ScenarioError, default_scenario, load_scenario
 
-    home = _parse_home(args.home) if args.home else PX4_SITL_HOME
+    if args.scenario is None:
+        scenario = default_scenario()
+    elif not args.scenario.is_file():
+        raise ConfigError(f"--scenario: no such file {args.scenario}")
+    else:
+        try:
+            scenario = load_scenario(args.scenario)
+        except ScenarioError as exc:
+            raise ConfigError(f"--scenario: {exc}") from None
+    home = _parse_home(args.home) if args.home else scenario.home
+    if args.seed < 0:
+        raise ConfigError(f"--seed: {args.seed} must be >= 0")
     if not 0 <= args.instance <= 200:
         raise ConfigError(f"--instance: {args.instance} out of range 0..200")
     store = default_store()
@@ -116,6 +144,7 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         vehicle=vp,
         seed=args.seed,
         auto_start=args.auto_start,
+        scenario=scenario,
     )
     vehicle = Vehicle(cfg, store)
     if args.mission is not None:

@@ -160,6 +160,9 @@ def _quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
 # slot setters of the frozen Estimate: building through them skips the frozen __init__'s
 # object.__setattr__ per field (as autopilot/estimator.py does)
 _EST_SETTERS = tuple(getattr(Estimate, f.name).__set__ for f in fields(Estimate))
+(_S_T, _S_POS, _S_VEL, _S_Q, _S_ROLL, _S_PITCH, _S_YAW, _S_RATES, _S_ACC, _S_ATT_OK, _S_LOC_OK,
+ _S_GLO_OK, _S_GYRO_OK, _S_ACC_OK, _S_MAG_OK, _S_BARO_OK, _S_GPS_OK, _S_EPH,
+ _S_EPV) = _EST_SETTERS  # fmt: skip
 _new = object.__new__
 
 _DIAG = np.arange(N_STATES) * (N_STATES + 1)
@@ -560,6 +563,35 @@ class Ekf:
         b = self._ba
         return b[0], b[1], b[2]
 
+    @property
+    def variances(self) -> tuple[float, ...]:
+        """The 16 error-state variances (diagonal of P; order as ``covariance``)."""
+        return tuple(self._sig)
+
+    def attitude_and_rates(self) -> tuple[Quat, Vec3]:
+        """Attitude extrapolated over the IMU increments not yet predicted, and the
+        bias-corrected body rates: what the 250 Hz inner loop needs, without building a
+        full :meth:`estimate` (~1.5 us instead of ~10 us)."""
+        acc = self._acc
+        bg = self._bg
+        g = acc.gyro
+        rates = (g[0] - bg[0], g[1] - bg[1], g[2] - bg[2])
+        pdt = acc.dt_s
+        if pdt > 0.0:
+            # q (x) (1, a/2), renormalised: first order in the rotation vector a, whose
+            # angle error |a|^3 / 12 is < 1e-4 rad for |a| < 0.1 rad (5 rad/s over 20 ms)
+            ax = 0.5 * (acc.dax - bg[0] * pdt)
+            ay = 0.5 * (acc.day - bg[1] * pdt)
+            az = 0.5 * (acc.daz - bg[2] * pdt)
+            w, x, y, z = self._q
+            rw = w - x * ax - y * ay - z * az
+            rx = x + w * ax + y * az - z * ay
+            ry = y - x * az + w * ay + z * ax
+            rz = z + x * ay - y * ax + w * az
+            n = 1.0 / math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
+            return (rw * n, rx * n, ry * n, rz * n), rates
+        return self._q, rates
+
     def status(self) -> EkfStatus:
         r = self._ratios
         return EkfStatus(
@@ -609,29 +641,26 @@ class Ekf:
         local_ok = att_ok and aided and eph < pr.valid_eph_m and evh < pr.valid_evh_m_s
         to = _SENSOR_TIMEOUT_S * 1e6
         fo = _FUSION_TIMEOUT_S * 1e6
-        values = (
-            now,
-            pos,
-            vel,
-            q,
-            roll,
-            pitch,
-            yaw,
-            (g[0] - bg[0], g[1] - bg[1], g[2] - bg[2]),
-            (a[0] - ba[0], a[1] - ba[1], a[2] - ba[2]),
-            att_ok,
-            local_ok,
-            local_ok and epv < pr.valid_epv_m,
-            self._imu_ok,
-            self._imu_ok,
-            now - self._t_mag <= to and now - self._t_mag_fused <= fo,
-            now - self._t_baro <= to and now - self._t_baro_fused <= fo,
-            now - self._t_good_fix <= _GNSS_TIMEOUT_S * 1e6
-            and now - self._t_hpos_fused <= _GNSS_TIMEOUT_S * 1e6,
-            eph,
-            epv,
-        )
+        go = _GNSS_TIMEOUT_S * 1e6
+        # one setter call per field (a loop over zip(setters, values) costs ~2x)
         est = _new(Estimate)
-        for setter, value in zip(_EST_SETTERS, values, strict=True):
-            setter(est, value)
+        _S_T(est, now)
+        _S_POS(est, pos)
+        _S_VEL(est, vel)
+        _S_Q(est, q)
+        _S_ROLL(est, roll)
+        _S_PITCH(est, pitch)
+        _S_YAW(est, yaw)
+        _S_RATES(est, (g[0] - bg[0], g[1] - bg[1], g[2] - bg[2]))
+        _S_ACC(est, (a[0] - ba[0], a[1] - ba[1], a[2] - ba[2]))
+        _S_ATT_OK(est, att_ok)
+        _S_LOC_OK(est, local_ok)
+        _S_GLO_OK(est, local_ok and epv < pr.valid_epv_m)
+        _S_GYRO_OK(est, self._imu_ok)
+        _S_ACC_OK(est, self._imu_ok)
+        _S_MAG_OK(est, now - self._t_mag <= to and now - self._t_mag_fused <= fo)
+        _S_BARO_OK(est, now - self._t_baro <= to and now - self._t_baro_fused <= fo)
+        _S_GPS_OK(est, now - self._t_good_fix <= go and now - self._t_hpos_fused <= go)
+        _S_EPH(est, eph)
+        _S_EPV(est, epv)
         return est

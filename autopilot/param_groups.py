@@ -12,6 +12,8 @@ PARAM_MODULES: tuple[str, ...] = (
     "autopilot.commander_params",
     "autopilot.mission_params",
     "autopilot.system_params",
+    "autopilot.ekf_params",
+    "autopilot.motor_failure_detector",
 )
 
 

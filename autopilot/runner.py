@@ -137,6 +137,7 @@ class Runner:
         retries that run on wall time)."""
         v = self.vehicle
         wall = _wall_us()
+        v.set_wall_time(wall)  # peer timeouts (data link, offboard) advance even in silence
         now = v.now_us
         for i, link in enumerate(self.links):
             inbox = link.inbox

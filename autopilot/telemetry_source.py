@@ -88,6 +88,7 @@ class VehicleTelemetry:
             mav.MAVLINK_MSG_ID_SYS_STATUS: self.sys_status,
             mav.MAVLINK_MSG_ID_SYSTEM_TIME: self.system_time,
             mav.MAVLINK_MSG_ID_GPS_RAW_INT: self.gps_raw_int,
+            mav.MAVLINK_MSG_ID_GPS_STATUS: self.gps_status,
             mav.MAVLINK_MSG_ID_ATTITUDE: self.attitude,
             mav.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: self.attitude_quaternion,
             mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self.local_position_ned,
@@ -195,7 +196,7 @@ class VehicleTelemetry:
             healthy |= SENSOR_MAG
         if est.baro_healthy:
             healthy |= SENSOR_BARO
-        if est.gps_healthy and est.global_position_valid:
+        if self.receiver_has_3d_fix() and est.global_position_valid:
             healthy |= SENSOR_GPS
         if est.local_position_valid:
             healthy |= SENSOR_XY
@@ -206,6 +207,12 @@ class VehicleTelemetry:
         if c.armed or c.arming_refusal(est, self.v.now_us) is None:
             healthy |= SENSOR_PREARM
         return present, enabled, healthy
+
+    def receiver_has_3d_fix(self) -> bool:
+        """The receiver's newest fix is 3D and younger than 1.5 s (it reports at 5-10 Hz,
+        with or without a fix: silence means the receiver is gone)."""
+        fix = self.v.gnss
+        return fix is not None and fix.fix_type >= 3 and self.v.now_us - fix.time_us < 1_500_000
 
     def battery_remaining_frac(self) -> float:
         bp = self.v.config.vehicle.battery
@@ -300,8 +307,24 @@ class VehicleTelemetry:
         return _LPN_PACK(*self._args_local_position_ned(sim_us))
 
     def odometry(self, sim_us: int) -> mav.MAVLink_message:
+        """The estimate; with the EKF its variances fill the covariance diagonals
+        (pose: position, then the attitude error about north, east, down; velocity: NED
+        velocity variances, as the EKF holds them), the rest is 0 (not NaN: known)."""
         est = self.v.estimate
-        nan21 = [math.nan] * 21
+        var = self.v.estimator.variances()
+        if var is None:  # truth mode: no covariance (NaN in the first element)
+            pose = [math.nan] * 21
+            twist = [math.nan] * 21
+            kind = mav.MAV_ESTIMATOR_TYPE_NAIVE
+        else:
+            pose = [0.0] * 21
+            twist = [0.0] * 21
+            for k, i in zip((0, 6, 11, 15, 18, 20), range(6), strict=True):
+                pose[k] = var[i] if i < 3 else var[6 + i - 3]
+            for k, i in zip((0, 6, 11), range(3), strict=True):
+                twist[k] = var[3 + i]
+            twist[15] = twist[18] = twist[20] = math.nan  # no angular-rate covariance
+            kind = mav.MAV_ESTIMATOR_TYPE_AUTOPILOT
         return mav.MAVLink_odometry_message(
             sim_us,
             mav.MAV_FRAME_LOCAL_NED,
@@ -310,11 +333,11 @@ class VehicleTelemetry:
             list(est.quat_wxyz),
             *self._vel_body(),
             *est.rates_body_rad_s,
-            nan21,
-            nan21,
+            pose,
+            twist,
             0,
-            mav.MAV_ESTIMATOR_TYPE_NAIVE,
-            100,
+            kind,
+            100 if est.local_position_valid else 0,
         )
 
     def _vel_body(self) -> tuple[float, float, float]:
@@ -362,7 +385,8 @@ class VehicleTelemetry:
         speed = math.hypot(vn, ve)
         return mav.MAVLink_gps_raw_int_message(
             fix.time_us,
-            fix.fix_type,
+            # the receiver is there: without a fix MAVLink says NO_FIX (1); 0 is NO_GPS
+            max(fix.fix_type, mav.GPS_FIX_TYPE_NO_FIX),
             round(fix.lat_deg * 1e7),
             round(fix.lon_deg * 1e7),
             round(fix.alt_amsl_m * 1000),
@@ -377,6 +401,19 @@ class VehicleTelemetry:
             200,
             0,
             0,
+        )
+
+    def gps_status(self, sim_us: int) -> mav.MAVLink_message:
+        """The satellites the receiver tracked at its last measurement (up to 20)."""
+        sats = self.v.gnss_receiver.tracked[:20]
+        pad = [0] * (20 - len(sats))
+        return mav.MAVLink_gps_status_message(
+            len(sats),
+            [s.prn for s in sats] + pad,
+            [1] * len(sats) + pad,
+            [max(0, min(90, round(math.degrees(s.el_rad)))) for s in sats] + pad,
+            [round(math.degrees(s.az_rad) % 360.0 * 255.0 / 360.0) for s in sats] + pad,
+            [max(0, min(255, round(s.snr_db_hz))) for s in sats] + pad,
         )
 
     def home_position(self, sim_us: int) -> mav.MAVLink_message | None:
@@ -512,13 +549,19 @@ class VehicleTelemetry:
             )
         if est.global_position_valid:
             flags |= mav.ESTIMATOR_POS_HORIZ_ABS | mav.ESTIMATOR_PRED_POS_HORIZ_ABS
+        st = self.v.estimator.status()
+        if st is None:  # truth mode: nothing is rejected
+            ratios = (0.0, 0.0, 0.0, 0.0)
+        else:
+            ratios = (st.vel_ratio, st.pos_horiz_ratio, st.pos_vert_ratio, st.mag_ratio)
+            if st.pos_horiz_ratio > 1.0:
+                flags |= mav.ESTIMATOR_GPS_GLITCH
+            if not st.gnss_aiding:
+                flags |= mav.ESTIMATOR_CONST_POS_MODE
         return mav.MAVLink_estimator_status_message(
             sim_us,
             flags,
-            0.1,
-            0.1,
-            0.1,
-            0.1,
+            *ratios,
             0.0,
             0.0,
             est.eph_m,
@@ -526,9 +569,21 @@ class VehicleTelemetry:
         )
 
     def wind_cov(self, sim_us: int) -> mav.MAVLink_message:
-        wn, we, wd = self.v.wind_ned_m_s
-        alt = self.v.config.home.alt_m - self.v.estimate.pos_ned_m[2]
-        return mav.MAVLink_wind_cov_message(sim_us, wn, we, wd, 0.5, 0.5, alt, 1.0, 1.0)
+        """The drag-based wind estimate (autopilot.estimator.DragWindEstimator): NaN
+        (unknown, as MAVLink asks) until it has settled in flight; vertical wind is not
+        estimated (NaN)."""
+        we_ = self.v.wind_estimator
+        est = self.v.estimate
+        alt = self.v.config.home.alt_m - est.pos_ned_m[2]
+        nan = math.nan
+        if not we_.valid:
+            return mav.MAVLink_wind_cov_message(sim_us, nan, nan, nan, nan, nan, alt, nan, nan)
+        wn, we, _ = we_.wind_ned_m_s
+        var = self.v.estimator.variances()
+        evh = math.sqrt(var[3] + var[4]) if var is not None else 0.0
+        return mav.MAVLink_wind_cov_message(
+            sim_us, wn, we, nan, we_.variability_m_s**2, nan, alt, we_.accuracy_m_s(evh), nan
+        )
 
     def vibration(self, sim_us: int) -> mav.MAVLink_message:
         return mav.MAVLink_vibration_message(sim_us, 0.01, 0.01, 0.01, 0, 0, 0)

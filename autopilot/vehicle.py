@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +21,10 @@ from autopilot.clock import US_PER_S, RateDivider, SimClock
 from autopilot.commander import Commander
 from autopilot.commander_events import ItemReached, StatusText
 from autopilot.control.cascade import ControlCascade
+from autopilot.ekf import Ekf, EkfParams
 from autopilot.estimate import Estimate
-from autopilot.estimator import TruthAnchoredEstimator, inner_view
+from autopilot.estimator import DragWindEstimator, NavEstimator
+from autopilot.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjection
 from autopilot.flight_log import FlightLog
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import (
@@ -31,27 +33,44 @@ from autopilot.mavlink.events import (
     MissionSetCurrent,
     MissionStored,
     ParamChanged,
+    PeerHeartbeat,
     VehicleMessage,
 )
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mission_item import MISSION_TYPE_MISSION
 from autopilot.mission_validation import validate_item, validate_plan
+from autopilot.motor_failure_detector import MotorFailureDetector
 from autopilot.params import ParamStore, default_store
 from autopilot.telemetry_source import VehicleTelemetry
 from sim.geodesy import PX4_SITL_HOME, GeoOrigin
+from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
 from sim.plant import PlantState, initial_state, stepper
 from sim.sensors import BaroSample, GnssFix, ImuSample, MagSample, SensorParams, SensorSuite
 from sim.vehicle_params import DEFAULT_VEHICLE, VehicleParams
+from sim.wind import WindModel, scenario_wind_params
+from sim.world import Scenario, World, default_scenario
 
 FAST_RATE_HZ = 250
 OUTER_RATE_HZ = 50
 SLOW_SENSOR_RATE_HZ = 50
+EKF_AUX_RATE_HZ = 10
+"""Baro and mag samples go to the EKF at 5 Hz each, interleaved on a 10 Hz divider (each
+fusion costs ~40-60 us of numpy; the 50 Hz samples still feed HIGHRES_IMU and
+SCALED_PRESSURE). Height and heading change slowly; GNSS corrects both as well."""
+WIND_EST_RATE_HZ = 10
+GNSS_RECEIVER = GnssReceiverParams()
+"""The vehicle's receiver: 10 Hz with 100 ms latency; each fix costs ~100 us in the
+receiver and ~140 us in the EKF (5 Hz would halve both, as PX4's Gazebo GPS plugin)."""
 FAST_DT_US = US_PER_S // FAST_RATE_HZ
 _FAST_DT_S = FAST_DT_US / US_PER_S
 
 MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_NAV_LAND = 21
+MAV_TYPE_GCS = 6
+SEV_CRITICAL = 2
+BATTERY_REPORT_HZ = 5
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -66,6 +85,22 @@ class VehicleConfig:
     seed: int = 0
     links: int = 2
     auto_start: bool = False  # arm and start the stored mission once arming checks pass
+    scenario: Scenario = field(default_factory=default_scenario)
+    """The world (obstacles, GPS-degraded areas, wind, seed). Its map is laid about
+    ``home``: a scenario whose home differs is moved there (see :meth:`run_scenario`)."""
+    gnss: GnssReceiverParams = GNSS_RECEIVER
+
+    @property
+    def run_scenario(self) -> Scenario:
+        """The scenario with ``home`` as its origin (obstacles keep their NED offsets)."""
+        sc = self.scenario
+        return sc if sc.home == self.home else replace(sc, home=self.home)
+
+    @property
+    def seed_sequence(self) -> np.random.SeedSequence:
+        """Every generator of the run spawns from SeedSequence([seed, scenario seed]):
+        the same pair gives the same flight, changing either changes every process."""
+        return np.random.SeedSequence([self.seed, self.scenario.seed])
 
     @property
     def sysid(self) -> int:
@@ -85,16 +120,33 @@ class Vehicle:
         self.params = params if params is not None else default_store()
         self.params.set("MAV_SYS_ID", config.sysid)
         self.clock = SimClock()
-        seeds = np.random.SeedSequence(config.seed)
-        (sensor_seed,) = seeds.spawn(1)
+        sensor_seed, gnss_seed, wind_seed = config.seed_sequence.spawn(3)
         self.sensors = SensorSuite(config.sensors, config.home, np.random.default_rng(sensor_seed))
+        scenario = config.run_scenario
+        self.world = World(scenario)
+        self.gnss_receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
         self.plant: PlantState = initial_state(config.vehicle)
         self.duty: tuple[float, ...] = NO_DUTY
         self.failed_motor_mask = 0
-        self.wind_ned_m_s = (0.0, 0.0, 0.0)
-        self.estimator = TruthAnchoredEstimator(use_truth=self.params.get_int("SYS_EST_TRUTH") == 1)
+        sw = scenario.wind
+        wind_rng = np.random.default_rng(wind_seed)
+        wp = scenario_wind_params(
+            sw.speed_m_s, sw.from_deg, sw.w20_m_s, sw.gust_m_s, sw.gust_interval_s, wind_rng
+        )
+        self.wind_model = WindModel(wp, wind_rng)
+        self._wind_varies = wp.turbulence_w20_m_s > 0.0 or bool(wp.gusts)
+        self.wind_ned_m_s = wp.mean_ned_m_s
+        """The air's velocity at the vehicle (truth, fed to the plant's drag)."""
+        self.estimator = NavEstimator(
+            Ekf(EkfParams.from_params(self.params.get), config.home, self.plant.pos_ned_m),
+            use_truth=self.params.get_int("SYS_EST_TRUTH") == 1,
+        )
+        vp = config.vehicle
+        self.wind_estimator = DragWindEstimator(vp.drag_lin_n_s_m / vp.mass_kg)
         self.commander = Commander(self.params, config.home)
         self.cascade = ControlCascade(self.params, config.vehicle)
+        self.failures = FailureInjection(self.params, config.seed)
+        self.motor_fd = MotorFailureDetector(self.cascade.geometry, self.params)
         self.missions = MissionStore()
         self.telemetry = VehicleTelemetry(self)
         self.links = [
@@ -112,6 +164,10 @@ class Vehicle:
         ]
         self._outer = RateDivider(OUTER_RATE_HZ)
         self._slow = RateDivider(SLOW_SENSOR_RATE_HZ)
+        self._aux = RateDivider(EKF_AUX_RATE_HZ)
+        self._aux_odd = False
+        self._wind_div = RateDivider(WIND_EST_RATE_HZ)
+        self._battery_div = RateDivider(BATTERY_REPORT_HZ)
         self.imu: ImuSample = self.sensors.imu(self.plant, 0)
         self.baro: BaroSample = self.sensors.baro(self.plant, 0)
         self.mag: MagSample = self.sensors.mag(self.plant, 0)
@@ -120,6 +176,8 @@ class Vehicle:
         self.estimator.advance(
             0, self.imu, self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz
         )
+        self.estimator.on_baro(self.baro)
+        self.estimator.on_mag(self.mag)
         self.setpoint = self.commander.update(self.estimate, 0, 0.0)
         self.log = FlightLog()
         self.ever_airborne = False
@@ -133,39 +191,50 @@ class Vehicle:
 
     @property
     def estimate(self) -> Estimate:
-        """The estimate of the current tick (built on first use, then cached)."""
-        return self.estimator.current()
+        """The estimate of the last outer-loop tick (at most 1 / OUTER_RATE_HZ old)."""
+        return self.estimator.latest()
 
     def tick(self) -> None:
         """Advance one fast step: plant, IMU, estimate, (outer loop when due), inner loop.
 
         This runs 250 times per simulated second, so it is written for speed: the plant
-        stepper has the vehicle constants bound (C when built), the full Estimate is built
-        only when the outer loop or telemetry reads it, and the inner loop gets the
-        attitude and rates it needs through ``inner_view``."""
+        stepper has the vehicle constants bound (C when built), the EKF only accumulates
+        the IMU sample (predicting every EKF2_PREDICT_US), the full Estimate is built only
+        at the outer rate, and the inner loop gets the EKF's attitude and rates through
+        ``NavEstimator.inner``."""
         now = self.clock.advance(FAST_DT_US)
-        s = self._step(
-            self.plant, self.duty, _FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, 0.0
-        )
+        s = self.plant
+        if self._wind_varies:
+            self.wind_ned_m_s = self.wind_model.sample(s.pos_ned_m, s.vel_ned_m_s, now, _FAST_DT_S)
+        s = self._step(s, self.duty, _FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, 0.0)
         self.plant = s
         sensors = self.sensors
         imu = sensors.imu(s, now)
         self.imu = imu
-        fix = sensors.gnss(s, now)
+        estimator = self.estimator
+        estimator.advance(now, imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
+        fix = self.gnss_receiver.gnss(s, now)
         if fix is not None:
             self.gnss = fix
-            self.estimator.on_gnss(
-                fix, s.pos_ned_m, self.config.home.to_ned(fix.lat_deg, fix.lon_deg, fix.alt_amsl_m)
-            )
-        self.estimator.advance(now, imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
+            estimator.on_gnss(fix, s.pos_ned_m)
         if self._slow.due(now):
             self.baro = sensors.baro(s, now)
             self.mag = sensors.mag(s, now)
+            if self._aux.due(now):
+                self._aux_odd = not self._aux_odd
+                if self._aux_odd:
+                    estimator.on_baro(self.baro)
+                else:
+                    estimator.on_mag(self.mag)
         cascade = self.cascade
         if self._outer.due(now):
-            self._outer_loop(self.estimator.current(), now)
+            self._outer_loop(estimator.current(), now)
+        if self.failures.active:  # ESC telemetry -> detector -> allocation (issue 3)
+            cascade.failed_motor_mask = self.motor_fd.update(
+                now, s.rotor_rad_s, self.duty, s.battery_voltage_v, self.commander.armed
+            )
         duty = cascade.update_inner(
-            inner_view(s.quat_wxyz, imu.gyro_rad_s), s.battery_voltage_v, _FAST_DT_S
+            estimator.inner(s.quat_wxyz, imu.gyro_rad_s), s.battery_voltage_v, _FAST_DT_S
         )
         # a disarm (or kill) between outer ticks stops the motors at once
         self.duty = duty if self.commander.armed else NO_DUTY
@@ -179,6 +248,18 @@ class Vehicle:
         if self.commander.armed != was_armed:
             self._announce_state(now)
         self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
+        if self._wind_div.due(now):
+            self.wind_estimator.update(
+                est, self.commander.armed and not self.plant.on_ground, 1.0 / WIND_EST_RATE_HZ
+            )
+        if self._battery_div.due(now):
+            self.commander.on_battery(
+                self.telemetry.battery_remaining_frac(), self.plant.battery_voltage_v, now
+            )
+        if self.motor_fd.land_requested:  # PX4 COM_ACT_FAIL_ACT = land
+            self.motor_fd.acknowledge()
+            self._command_self(MAV_CMD_NAV_LAND, (math.nan,) * 7, est, now)
+            self.broadcast_statustext(SEV_CRITICAL, "Failsafe: motor failure, landing")
         if not self.plant.on_ground:
             self.ever_airborne = True
         if self._auto_start_pending:
@@ -199,15 +280,19 @@ class Vehicle:
             return
         self._auto_start_pending = False
         nan = math.nan
-        for cmd, p in (
-            (MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0.0, nan, nan, nan, nan, nan)),
-            (MAV_CMD_DO_SET_MODE, (1.0, 4.0, 4.0, nan, nan, nan, nan)),
-        ):
-            req = CommandRequest(cmd, p, False, 0, self.config.sysid, MAV_COMP_ID_AUTOPILOT1, 0)
-            out = self.commander.handle_command(req, est, now)
-            if out.text:
-                self.broadcast_statustext(out.severity, out.text)
+        self._command_self(
+            MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0.0, nan, nan, nan, nan, nan), est, now
+        )
+        self._command_self(MAV_CMD_DO_SET_MODE, (1.0, 4.0, 4.0, nan, nan, nan, nan), est, now)
         self._flush_commander_outbox()
+
+    def _command_self(self, cmd: int, params: tuple[float, ...], est: Estimate, now: int) -> None:
+        """A command the vehicle gives itself (auto-start, motor-failure landing)."""
+        p7 = (tuple(params) + (math.nan,) * 7)[:7]
+        req = CommandRequest(cmd, p7, False, 0, self.config.sysid, MAV_COMP_ID_AUTOPILOT1, 0)  # type: ignore[arg-type]
+        out = self.commander.handle_command(req, est, now)
+        if out.text:
+            self.broadcast_statustext(out.severity, out.text)
 
     def run_for(self, seconds: float) -> None:
         """Advance ``seconds`` of sim time (headless helper for tests and benchmarks)."""
@@ -230,13 +315,20 @@ class Vehicle:
         self.commander.set_peer_time(wall_us)
         link = self.links[link_index]
         for ev in link.receive(data, self.clock.now_us, wall_us):
+            if isinstance(ev, PeerHeartbeat):
+                if ev.type == MAV_TYPE_GCS:
+                    self.commander.on_gcs_heartbeat(wall_us)
+                continue
             self._handle_event(link, ev)
 
     def _handle_event(self, link: LinkEndpoint, ev: object) -> None:
         now = self.clock.now_us
         if isinstance(ev, CommandRequest):
             was_armed = self.commander.armed
-            out = self.commander.handle_command(ev, self.estimate, now)
+            if ev.command == MAV_CMD_INJECT_FAILURE:
+                out = self.failures.handle(ev, self)
+            else:
+                out = self.commander.handle_command(ev, self.estimate, now)
             link.ack_command(ev, out.result)
             if self.commander.armed != was_armed:
                 self.cascade.armed = self.commander.armed

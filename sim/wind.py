@@ -163,6 +163,8 @@ class WindModel:
         "_buf",
         "_coef",
         "_cos",
+        "_g0",
+        "_gusts",
         "_i",
         "_key",
         "_mean",
@@ -185,6 +187,9 @@ class WindModel:
         self._cos, self._sin = math.cos(to), math.sin(to)
         self._buf: list[float] = []
         self._i = 0
+        self._gusts = tuple(sorted(params.gusts, key=lambda g: g.start_s))
+        self._g0 = 0
+        """Index of the first gust that has not ended (time runs forward; reset if not)."""
         # states: u, v1, v2, w1, w2 drawn from their stationary distribution at first use
         self._x: list[float] | None = None
         self._key = (0.0, 0.0, 0.0, 0.0)  # (tau_u, tau_v, tau_w, dt) the coefficients are for
@@ -214,9 +219,19 @@ class WindModel:
             wd += td
         if p.gusts:
             t = t_us * 1e-6
-            for g in p.gusts:
+            gusts = self._gusts
+            i = self._g0
+            if i > 0 and t < gusts[i - 1].start_s + gusts[i - 1].duration_s:
+                i = self._g0 = 0  # time went back: rescan
+            while i < len(gusts) and t > gusts[i].start_s + gusts[i].duration_s:
+                i += 1
+            self._g0 = i
+            for k in range(i, len(gusts)):
+                g = gusts[k]
                 x = t - g.start_s
-                if 0.0 <= x <= g.duration_s:
+                if x < 0.0:
+                    break
+                if x <= g.duration_s:
                     f = 0.5 * (1.0 - math.cos(2.0 * math.pi * x / g.duration_s))
                     a = g.peak_ned_m_s
                     wn += f * a[0]
@@ -273,3 +288,41 @@ class WindModel:
         tv_m = s_uv * (_C_U1 * v1 + _C_U2 * v2)
         c, s = self._cos, self._sin
         return c * tu_m - s * tv_m, s * tu_m + c * tv_m, s_w * (_C_U1 * w1 + _C_U2 * w2)
+
+
+GUST_DURATION_S = 4.0
+"""Length of a scenario's random gusts (a 1-cos gust of a few seconds, as in the
+certification gust shapes for slow vehicles)."""
+_GUST_HORIZON_S = 4 * 3600.0
+_MAX_GUSTS = 10_000
+
+
+def scenario_wind_params(
+    speed_m_s: float,
+    from_deg: float,
+    w20_m_s: float,
+    gust_m_s: float,
+    gust_interval_s: float,
+    rng: np.random.Generator,
+) -> WindParams:
+    """WindParams of a scenario's ``[wind]`` table (sim.world.Wind's fields).
+
+    Gusts: start times a Poisson process of mean interval ``gust_interval_s`` (drawn from
+    ``rng`` over four hours of sim time), each GUST_DURATION_S long with the peak
+    ``gust_m_s`` along the mean wind (from ``from_deg`` when the mean wind is calm)."""
+    gusts: list[Gust] = []
+    if gust_m_s > 0.0 and gust_interval_s > 0.0:
+        to = math.radians(from_deg) + math.pi
+        peak = (gust_m_s * math.cos(to), gust_m_s * math.sin(to), 0.0)
+        t = 0.0
+        while len(gusts) < _MAX_GUSTS:
+            t += float(rng.exponential(gust_interval_s))
+            if t > _GUST_HORIZON_S:
+                break
+            gusts.append(Gust(start_s=t, duration_s=GUST_DURATION_S, peak_ned_m_s=peak))
+    return WindParams(
+        speed_m_s=speed_m_s,
+        from_direction_rad=math.radians(from_deg),
+        turbulence_w20_m_s=w20_m_s,
+        gusts=tuple(gusts),
+    )

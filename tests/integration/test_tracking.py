@@ -2,7 +2,10 @@
 
 The vehicle flies the plan on its own (``--auto-start``, ``--exit-on-land``, lockstep
 ``--speedup max``, calm air) and the test reads the truth track (n_m, e_m) from
-flight_log.npz. The survey has 40 m legs: the shared ten_waypoints.plan circuit has
+flight_log.npz. It flies on ground truth (``SYS_EST_TRUTH 1``, like ArduPilot's
+AHRS_EKF_TYPE=10) so the figures measure the controller and the mission executor; with
+the EKF the truth track also carries the receiver's ~1 m GNSS error (issue 3 measures that
+separately). The survey has 40 m legs: the shared ten_waypoints.plan circuit has
 9.9 m legs, too short to leave anything once 10 m around each corner is excluded.
 """
 
@@ -35,7 +38,8 @@ def survey_flight(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     wps = survey_waypoints(SURVEY_ALT_M)
     plan = write_plan(d / "survey.plan", wps, acceptance_m=ACCEPTANCE_M, rtl=True)
     params = d / "rtl.params"
-    params.write_text("RTL_RETURN_ALT 20\n")  # return at survey height: no 60 m climb
+    # return at survey height (no 60 m climb); fly on truth: controller figures, not GNSS
+    params.write_text("RTL_RETURN_ALT 20\nSYS_EST_TRUTH 1\n")
     log_dir = d / "log"
     v: VehicleProcess = start_vehicle(
         d, log_dir=log_dir, speedup="max",
