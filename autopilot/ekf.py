@@ -41,6 +41,7 @@ from autopilot.ekf_kernels import NumpyKernels
 from autopilot.ekf_params import PARAMS, EkfParams
 from autopilot.estimate import Estimate, Quat, Vec3
 from sim.geodesy import GeoOrigin, wrap_pi
+from sim.rotation import euler_from_quat, quat_from_euler
 from sim.sensors import BaroSample, GnssFix, ImuSample, MagSample
 
 __all__ = ["PARAMS", "Ekf", "EkfParams", "EkfStatus"]
@@ -134,27 +135,6 @@ def _exp_times_quat(ax: float, ay: float, az: float, q: Quat) -> Quat:
     rz = c * z + bx * y - by * x + bz * w
     n = 1.0 / math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
     return rw * n, rx * n, ry * n, rz * n
-
-
-def _euler(q: Quat) -> Vec3:
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = 2.0 * (w * y - z * x)
-    pitch = math.copysign(0.5 * math.pi, s) if abs(s) >= 1.0 else math.asin(s)
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def _quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
 
 
 # slot setters of the frozen Estimate: building through them skips the frozen __init__'s
@@ -257,7 +237,7 @@ class Ekf:
         roll = math.atan2(-ay, -az)
         pitch = math.atan2(ax, math.sqrt(ay * ay + az * az))
         yaw = self._init_yaw if self._init_yaw is not None else 0.0
-        self._q = _quat_from_euler(roll, pitch, yaw)
+        self._q = quat_from_euler(roll, pitch, yaw)
         self._tilt_aligned = True
         self._yaw_aligned = self._init_yaw is not None
         pr = self.params
@@ -502,11 +482,11 @@ class Ekf:
         pr = self.params
         self._t_mag = self._time_us
         if not self._yaw_aligned:
-            r, pt, _ = _euler(self._q)
-            self._q = _quat_from_euler(r, pt, 0.0)
+            r, pt, _ = euler_from_quat(self._q)
+            self._q = quat_from_euler(r, pt, 0.0)
             mn, me = self._mag_horizontal(bx, by, bz)
             yaw = wrap_pi(pr.mag_declination_rad - math.atan2(me, mn))
-            self._q = _quat_from_euler(r, pt, yaw)
+            self._q = quat_from_euler(r, pt, yaw)
             self._yaw_aligned = True
             self._t_mag_fused = self._time_us
             return
@@ -625,7 +605,7 @@ class Ekf:
         else:
             vel = (v[0], v[1], v[2])
             pos = (p[0], p[1], p[2])
-        roll, pitch, yaw = _euler(q)
+        roll, pitch, yaw = euler_from_quat(q)
         g, a = acc.gyro, acc.accel
         d = self._sig
         eph = math.sqrt(d[IP] + d[IP + 1])
