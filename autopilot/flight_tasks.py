@@ -222,10 +222,14 @@ class LandDescent:
         self.yaw_rad = yaw_rad
 
     def descend(self, params: ParamStore) -> Setpoint:
+        """No position: descend level (zero horizontal acceleration, as PX4's
+        FlightTaskDescend). Holding a dead-reckoned velocity at zero would turn the
+        estimate's growing tilt error into a growing acceleration and fly the vehicle away."""
         vz = params.get("MPC_LAND_SPEED")
         return Setpoint(
             ControlMode.VELOCITY,
-            vel_ned_m_s=(0.0, 0.0, vz),
+            vel_ned_m_s=(NAN, NAN, vz),
+            acc_ned_m_s2=(0.0, 0.0, NAN),
             yaw_rad=self.yaw_rad,
             max_descent_m_s=vz,
         )

@@ -40,7 +40,9 @@ class LandDetector:
         """Advance by ``dt_s``; return ``landed``. ``wants_down``: descent or idle commanded."""
         vn, ve, vd = est.vel_ned_m_s
         z = est.pos_ned_m[2]
-        speed_xy = math.hypot(vn, ve)
+        # without a position fix the dead-reckoned horizontal velocity drifts even at rest:
+        # judge contact on the vertical axis and the thrust only (as PX4 does in Descend)
+        speed_xy = math.hypot(vn, ve) if est.local_position_valid else 0.0
         if not armed:
             if speed_xy < DISARMED_REST_SPEED_M_S and abs(vd) < DISARMED_REST_SPEED_M_S:
                 self.landed = True

@@ -145,15 +145,24 @@ class PositionController:
         self.vel_sp = (vx, vy, vz)
 
         # --- velocity -> acceleration ---------------------------------------------------
+        ffx, ffy, ffz = sp.acc_ned_m_s2
+        # neither position nor velocity commanded horizontally but an acceleration is:
+        # fly that acceleration open loop (level descent without a position fix, offboard
+        # acceleration setpoints); the horizontal integrators are frozen meanwhile
+        acc_only_xy = px != px and py != py and fx != fx and fy != fy and ffx == ffx and ffy == ffy
         ex = vx - vel[0]
         ey = vy - vel[1]
         ez = vz - vel[2]
         # integrators learn trims (wind, hover thrust) from small errors only: a large
         # error is a manoeuvre the P/D terms fly, and integrating it would overshoot
         zone = g.vel_i_zone_m_s
-        hold_xy = ex * ex + ey * ey > zone * zone
-        ax = self._pid_x.update(ex, vel[0], dt_s, self._lim_x, hold_xy)
-        ay = self._pid_y.update(ey, vel[1], dt_s, self._lim_y, hold_xy)
+        if acc_only_xy:
+            ax = ay = 0.0
+            vx = vy = 0.0
+        else:
+            hold_xy = ex * ex + ey * ey > zone * zone
+            ax = self._pid_x.update(ex, vel[0], dt_s, self._lim_x, hold_xy)
+            ay = self._pid_y.update(ey, vel[1], dt_s, self._lim_y, hold_xy)
         az = self._pid_z.update(ez, vel[2], dt_s, self._lim_z, ez * ez > zone * zone)
         # air friction of the configured airframe (thesis eq. 2.29, F = -aT V) at the wanted
         # velocity: without it a curved path at speed lags by drag / (Kp Kv) metres
@@ -163,8 +172,7 @@ class PositionController:
         az += c * vz
         # acceleration feedforward; scaled by (1 + D) because the D term acts on the
         # measured acceleration, and the wanted acceleration must not be damped away
-        ffx, ffy, ffz = sp.acc_ned_m_s2
-        kxy = 1.0 + g.xy_vel_d
+        kxy = 1.0 if acc_only_xy else 1.0 + g.xy_vel_d
         if ffx == ffx:
             ax += kxy * ffx
         if ffy == ffy:
@@ -174,8 +182,8 @@ class PositionController:
         # MPC_ACC_HOR_MAX bounds the manoeuvre (P, D, feedforward); the integrators' trim
         # against wind and drag comes on top of it, bounded only by the tilt limit below
         lim_x = lim_y = 0.0
-        ix = self._pid_x.integral
-        iy = self._pid_y.integral
+        ix = 0.0 if acc_only_xy else self._pid_x.integral
+        iy = 0.0 if acc_only_xy else self._pid_y.integral
         mx = ax - ix
         my = ay - iy
         a2 = mx * mx + my * my

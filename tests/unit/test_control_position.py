@@ -188,3 +188,25 @@ def test_quat_from_body_z_yaw_has_that_axis_and_heading(
     assert -math.sin(yaw) * bx[0] + math.cos(yaw) * bx[1] == pytest.approx(0.0, abs=1e-9)
     assert math.cos(yaw) * bx[0] + math.sin(yaw) * bx[1] > 0.0
     assert math.remainder(euler_from_quat(q)[2] - yaw, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_acceleration_only_horizontally_flies_level_whatever_the_velocity_estimate() -> None:
+    # no position, no horizontal velocity, zero horizontal acceleration (PX4's Descend):
+    # a drifting dead-reckoned velocity (3 m/s north) must not tilt the vehicle to brake
+    pc = PositionController(_gains())
+    nan = math.nan
+    sp = Setpoint(ControlMode.VELOCITY, vel_ned_m_s=(nan, nan, 0.7), acc_ned_m_s2=(0.0, 0.0, nan))
+    for _ in range(100):  # 2 s at 50 Hz: integrators would have wound up by now
+        pc.update((0.0, 0.0, -10.0), (3.0, -1.0, 0.7), 0.0, sp, 0.02)
+    assert _tilt_deg(pc.quat_sp) < 1e-6
+    assert pc.acc_sp[0] == 0.0 and pc.acc_sp[1] == 0.0
+
+
+def test_acceleration_only_setpoint_is_flown_open_loop() -> None:
+    # 1 m/s^2 north wanted: tilt = atan(a / g) = atan(1 / 9.80665) = 5.82 deg
+    pc = PositionController(_gains())
+    nan = math.nan
+    sp = Setpoint(ControlMode.VELOCITY, vel_ned_m_s=(nan, nan, 0.0), acc_ned_m_s2=(1.0, 0.0, nan))
+    pc.update((0.0, 0.0, -10.0), (2.0, 0.0, 0.0), 0.0, sp, 0.02)
+    assert pc.acc_sp[0] == pytest.approx(1.0)
+    assert _tilt_deg(pc.quat_sp) == pytest.approx(math.degrees(math.atan(1.0 / 9.80665)), abs=0.05)

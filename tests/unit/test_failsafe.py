@@ -275,8 +275,11 @@ def test_without_any_position_the_descent_has_no_horizontal_target() -> None:
     sim.run(2)
     sp = sim.sp
     assert sp.mode is ControlMode.VELOCITY and all(math.isnan(v) for v in sp.pos_ned_m)
-    # PX4's Descend: MPC_LAND_SPEED, whatever the height
-    assert sp.vel_ned_m_s == (0.0, 0.0, sim.params.get("MPC_LAND_SPEED"))
+    # PX4's Descend: MPC_LAND_SPEED, whatever the height, level (zero horizontal
+    # acceleration, no horizontal velocity loop on a dead-reckoned velocity)
+    vn, ve, vd = sp.vel_ned_m_s
+    assert math.isnan(vn) and math.isnan(ve) and vd == sim.params.get("MPC_LAND_SPEED")
+    assert sp.acc_ned_m_s2[:2] == (0.0, 0.0)
 
 
 def test_position_back_keeps_landing_and_hold_needs_a_second_of_good_position() -> None:
