@@ -350,6 +350,8 @@ step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     int was_on_ground = PyObject_IsTrue(s_ground);
     if (was_on_ground < 0)
         return NULL;
+    if (was_on_ground) /* lift-off starts from rest (see sim.plant.step_python) */
+        x[10] = x[11] = x[12] = 0.0;
 
     /* 1. duties */
     for (int i = 0; i < 6; i++) {
@@ -384,10 +386,12 @@ step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
 
     /* 4./5. rigid body and ground */
     int on_ground = was_on_ground;
-    int keep_pos = 0, keep_vel = 0, keep_quat = 0, keep_rates = 0, zero_motion = 0;
+    int keep_pos = 0, keep_vel = 0, keep_quat = 0, zero_motion = 0;
     double pos[3], vel[3], quat[4], rates[3];
+    int touchdown_rates = 0;
     if (on_ground && !(u1[0] > k[K_WEIGHT])) {
-        keep_pos = keep_vel = keep_quat = keep_rates = 1;
+        keep_pos = keep_vel = keep_quat = 1;
+        rates[0] = rates[1] = rates[2] = 0.0; /* resting: no levelling rates persist */
         memcpy(quat, x + 6, sizeof(quat));
     }
     else {
@@ -417,6 +421,29 @@ step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
                 quat[1] = 0.0;
                 quat[2] = 0.0;
                 quat[3] = sin(half);
+                /* sim.ground.touchdown_rates_rad_s: the gyro sees the levelling */
+                double rw = quat[0], rx = quat[1], ry = quat[2], rz = quat[3];
+                double ew = qw * rw + qx * rx + qy * ry + qz * rz;
+                double ex = qw * rx - qx * rw - qy * rz + qz * ry;
+                double ey = qw * ry + qx * rz - qy * rw - qz * rx;
+                double ez = qw * rz - qx * ry + qy * rx - qz * rw;
+                if (ew < 0.0) {
+                    ew = -ew;
+                    ex = -ex;
+                    ey = -ey;
+                    ez = -ez;
+                }
+                double sn = sqrt(ex * ex + ey * ey + ez * ez);
+                if (sn < 1e-12) {
+                    rates[0] = rates[1] = rates[2] = 0.0;
+                }
+                else {
+                    double kk = 2.0 * atan2(sn, ew) / (sn * h);
+                    rates[0] = ex * kk;
+                    rates[1] = ey * kk;
+                    rates[2] = ez * kk;
+                }
+                touchdown_rates = 1;
             }
         }
         else {
@@ -485,9 +512,8 @@ step(PyObject *module, PyObject *const *args, Py_ssize_t nargs)
     else {
         vals[2] = tuple_of(quat, 4);
     }
-    if (keep_rates) {
-        Py_INCREF(s_rates);
-        vals[3] = s_rates;
+    if (touchdown_rates || keep_vel) {
+        vals[3] = tuple_of(rates, 3);
     }
     else if (zero_motion) {
         Py_XINCREF(vals[1]);

@@ -21,6 +21,30 @@ def resting_quat(q: Quat) -> Quat:
     return math.cos(half), 0.0, 0.0, math.sin(half)
 
 
+def touchdown_rates_rad_s(q_air: Quat, q_rest: Quat, dt_s: float) -> tuple[float, float, float]:
+    """Body rates of the levelling at touchdown, spread over the step that makes it.
+
+    The constraint sets the attitude level in one step; an IMU on a real vehicle feels that
+    rotation as it happens. Reporting it as this step's body rates (rotation vector of
+    conj(q_air) * q_rest over dt) lets the gyro see it, so an estimator that integrates the
+    gyro stays consistent with the attitude (without it an estimate keeps the in-flight
+    wind tilt after touchdown and its velocity runs away). sim/_fastplant.c mirrors this.
+    """
+    aw, ax, ay, az = q_air
+    rw, rx, ry, rz = q_rest
+    ew = aw * rw + ax * rx + ay * ry + az * rz
+    ex = aw * rx - ax * rw - ay * rz + az * ry
+    ey = aw * ry + ax * rz - ay * rw - az * rx
+    ez = aw * rz - ax * ry + ay * rx - az * rw
+    if ew < 0.0:
+        ew, ex, ey, ez = -ew, -ex, -ey, -ez
+    sn = math.sqrt(ex * ex + ey * ey + ez * ez)
+    if sn < 1e-12:
+        return (0.0, 0.0, 0.0)
+    k = 2.0 * math.atan2(sn, ew) / (sn * dt_s)
+    return (ex * k, ey * k, ez * k)
+
+
 def weight_n(p: VehicleParams) -> float:
     """m g: the thrust a level vehicle on the ground must exceed to lift off."""
     return p.mass_kg * GRAVITY_M_S2

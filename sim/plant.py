@@ -27,7 +27,7 @@ from dataclasses import dataclass, fields
 from functools import partial
 
 from sim.battery import OCV_SHAPE, open_circuit_voltage_v
-from sim.ground import resting_quat, thrust_lifts_off
+from sim.ground import resting_quat, thrust_lifts_off, touchdown_rates_rad_s
 from sim.rigid_body import BodyConstants, body_constants, rk4_step
 from sim.rotation import euler_from_quat, quat_from_euler
 from sim.rotors import motor_ode_coefficients
@@ -171,6 +171,8 @@ def initial_state(p: VehicleParams, yaw_rad: float = 0.0, ground_d_m: float = 0.
         battery_current_a=0.0,
     )
 
+
+_ZERO3 = (0.0, 0.0, 0.0)
 
 Stepper = Callable[[PlantState, Sequence[float], float, Vec3, int, float], PlantState]
 """``f(state, duty, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)``: :func:`step`
@@ -376,13 +378,16 @@ def step_python(
     # 4./5. rigid body and ground
     on_ground = s.on_ground
     if on_ground and not thrust_lifts_off(weight, u1[0]):
-        pos, vel, quat, rates = s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz, s.rates_body_rad_s
+        pos, vel, quat = s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz
+        rates = _ZERO3  # resting: the touchdown step's levelling rates do not persist
     else:
+        # lifting off from rest starts from rest: the touchdown step's levelling rates are
+        # what the gyro felt, not a spin the body keeps
         n, e, dd, vn, ve, vd, qw, qx, qy, qz, pr, qr, rr = rk4_step(
             s.pos_ned_m,
             s.vel_ned_m_s,
             s.quat_wxyz,
-            s.rates_body_rad_s,
+            _ZERO3 if on_ground else s.rates_body_rad_s,
             u0,
             uh,
             u1,
@@ -399,7 +404,9 @@ def step_python(
             if s.on_ground:
                 pos, quat = s.pos_ned_m, s.quat_wxyz
             else:
+                q_air = quat
                 pos, quat = (n, e, ground_d_m), resting_quat(quat)
+                rates = touchdown_rates_rad_s(q_air, quat, h)
         else:
             on_ground = False
             pos = (n, e, dd)
