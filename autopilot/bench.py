@@ -21,12 +21,14 @@ import subprocess
 import sys
 import tempfile
 import time
+from importlib import resources
 from pathlib import Path
 
 from sim.geodesy import PX4_SITL_HOME
 
 TARGET_HEADLESS = 200.0
 TARGET_WITH_CLIENT = 50.0
+MIN_FLIGHT_S = 300.0  # the standard mission takes ~330 s of flight
 _FLIGHT_RE = re.compile(r"flight: ([0-9.]+) s sim in ([0-9.]+) s wall")
 
 
@@ -86,26 +88,19 @@ def _free_udp_port() -> int:
         return int(s.getsockname()[1])
 
 
+def open_field_scenario() -> Path:
+    """The shipped open-sky scenario: the benchmark flight must not meet the default
+    scenario's buildings (their GNSS shadows would end it in a failsafe landing)."""
+    return Path(str(resources.files("sim.scenarios").joinpath("open_field.toml")))
+
+
 def _vehicle_cmd(plan: Path, api_port: int, extra: list[str]) -> list[str]:
     return [
-        sys.executable,
-        "-m",
-        "autopilot.cli",
-        "run",
-        "--speedup",
-        "max",
-        "--mission",
-        str(plan),
-        "--api-port",
-        str(api_port),
-        "--api-local-port",
-        "0",
-        "--no-gcs-link",
-        "--exit-on-land",
-        "--exit-after",
-        "900",
-        *extra,
-    ]
+        sys.executable, "-m", "autopilot.cli", "run", "--speedup", "max",
+        "--mission", str(plan), "--scenario", str(open_field_scenario()),
+        "--api-port", str(api_port), "--api-local-port", "0", "--no-gcs-link",
+        "--exit-on-land", "--exit-after", "900", *extra,
+    ]  # fmt: skip
 
 
 def _flight_factor(stdout: str) -> float:
@@ -113,6 +108,8 @@ def _flight_factor(stdout: str) -> float:
     if m is None:
         raise RuntimeError(f"vehicle printed no flight summary:\n{stdout[-2000:]}")
     sim_s, wall_s = float(m.group(1)), float(m.group(2))
+    if sim_s < MIN_FLIGHT_S:  # a failsafe landing would benchmark a different flight
+        raise RuntimeError(f"the standard mission ended after {sim_s:.0f} s, not ~330 s")
     return sim_s / wall_s if wall_s > 0 else math.inf
 
 
