@@ -17,8 +17,8 @@ from autopilot.mavlink.codec import Codec, MAVLinkMessage
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import Event
 from autopilot.mavlink.mission_store import MissionStore
-from autopilot.mavlink.mission_transfer import default_validate_item, default_validate_plan
 from autopilot.mission_item import MissionItem
+from autopilot.mission_validation import validate_item, validate_plan
 from autopilot.params import ParamDef, ParamStore
 
 VEHICLE = (1, 1)
@@ -72,10 +72,8 @@ class Vehicle:
 
 def make_vehicle(
     extra_params: int = 0,
-    validate_item: Callable[[MissionItem], int] = default_validate_item,
-    validate_plan: Callable[
-        [int, tuple[MissionItem, ...]], tuple[int, str]
-    ] = default_validate_plan,
+    validate_item: Callable[[MissionItem], int] = validate_item,
+    validate_plan: Callable[[int, tuple[MissionItem, ...]], tuple[int, str]] = validate_plan,
     frame_sink: Callable[[bytes], None] | None = None,
 ) -> Vehicle:
     store = MissionStore()

@@ -11,8 +11,8 @@ from pymavlink.dialects.v20 import common as mavlink2
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import MissionCleared, MissionSetCurrent, MissionStored
 from autopilot.mavlink.mission_store import MissionStore, plan_id
-from autopilot.mavlink.mission_transfer import default_validate_item, default_validate_plan
 from autopilot.mission_item import MissionItem
+from autopilot.mission_validation import validate_item, validate_plan
 from tests.protocol.fake_gcs import (
     VEHICLE,
     Gcs,
@@ -288,16 +288,19 @@ def test_mission_addressed_to_another_system_is_ignored() -> None:
     assert veh.endpoint.dropped == 1
 
 
-def test_default_validator_table() -> None:
-    def item(cmd: int, frame: int, mtype: int = 0, p1: float = 0.0, x: int = 1) -> MissionItem:
-        return MissionItem(0, frame, cmd, 0, 1, p1, 0, 0, 0, x, 1, 10.0, mtype)
+def test_vehicle_validator_table() -> None:
+    # the endpoint is driven with the vehicle's own validators (autopilot.mission_validation)
+    def item(
+        cmd: int, frame: int, mtype: int = 0, p1: float = 0.0, x: int = 1, p2: float = 0.0
+    ) -> MissionItem:
+        return MissionItem(0, frame, cmd, 0, 1, p1, p2, 0, 0, x, 1, 10.0, mtype)
 
     table = [
         (item(16, 6), ACCEPTED),
         (item(16, 3), ACCEPTED),
         (item(16, 10), mavlink2.MAV_MISSION_UNSUPPORTED_FRAME),  # terrain refused
         (item(16, 1), mavlink2.MAV_MISSION_UNSUPPORTED_FRAME),  # local
-        (item(178, 2), ACCEPTED),  # MAVSDK's DO_CHANGE_SPEED in frame MISSION
+        (item(178, 2, p2=5.0), ACCEPTED),  # MAVSDK's DO_CHANGE_SPEED in frame MISSION
         (item(16, 6, x=910_000_000), mavlink2.MAV_MISSION_INVALID_PARAM5_X),  # lat 91 deg
         (item(9999, 2), mavlink2.MAV_MISSION_UNSUPPORTED),
         (item(5001, 5, 1, p1=2.0), mavlink2.MAV_MISSION_INVALID_PARAM1),  # 2-vertex polygon
@@ -305,9 +308,9 @@ def test_default_validator_table() -> None:
         (item(5100, 5, 1), mavlink2.MAV_MISSION_UNSUPPORTED),  # rally item in a fence
         (item(5100, 5, 2), ACCEPTED),
     ]
-    assert [default_validate_item(i) for i, _ in table] == [r for _, r in table]
+    assert [validate_item(i) for i, _ in table] == [r for _, r in table]
     jump = MissionItem(0, 2, 177, 0, 1, 5.0, 1, 0, 0, 0, 0, 0.0)
-    assert default_validate_plan(0, (jump,))[0] == mavlink2.MAV_MISSION_INVALID_PARAM1
+    assert validate_plan(0, (jump,))[0] == mavlink2.MAV_MISSION_INVALID_PARAM1
 
 
 def test_mission_store_plan_id() -> None:
@@ -326,9 +329,7 @@ def test_mission_store_plan_id() -> None:
 def test_links_share_one_store() -> None:
     a = make_vehicle()
     store = a.store
-    b_ep = LinkEndpoint(
-        1, 1, a.params, store, a.telemetry, default_validate_item, default_validate_plan
-    )
+    b_ep = LinkEndpoint(1, 1, a.params, store, a.telemetry, validate_item, validate_plan)
     b = Vehicle(b_ep, store, a.params, a.telemetry)
     gcs_a, gcs_b = Gcs(), Gcs()
     items = plan(4)
