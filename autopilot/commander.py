@@ -94,7 +94,6 @@ CMD_DO_PAUSE_CONTINUE = 193
 CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
 CMD_MISSION_START = 300
 CMD_COMPONENT_ARM_DISARM = 400
-CMD_INJECT_FAILURE = 420
 # camera and gimbal commands: accepted (no such payload yet), counted in ``payload_commands``
 PAYLOAD_COMMANDS = frozenset({203, 206, 530, 1000, 1001, 2000, 2001, 2500, 2501})
 
@@ -197,7 +196,6 @@ class Commander:
             CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
             CMD_MISSION_START: self._cmd_mission_start,
             CMD_DO_PAUSE_CONTINUE: self._cmd_pause_continue,
-            CMD_INJECT_FAILURE: self._cmd_inject_failure,
             CMD_DO_FLIGHTTERMINATION: self._cmd_flight_termination,
         }
 
@@ -648,15 +646,6 @@ class Commander:
                 return self._reject("Continue denied: vehicle not armed")
             return self._request_mode(FlightMode.MISSION, est, now_us)
         return self._reject(f"Unsupported PAUSE_CONTINUE param: {p1:g}", DENIED)
-
-    def _cmd_inject_failure(
-        self, req: CommandRequest, est: Estimate, now_us: int
-    ) -> CommandOutcome:
-        p = self._params
-        enabled = "SYS_FAILURE_EN" in p and p.get_int("SYS_FAILURE_EN") == 1
-        if not enabled:
-            return self._reject("Failure injection disabled (SYS_FAILURE_EN = 0)", DENIED)
-        return CommandOutcome(UNSUPPORTED, "Failure injection not supported yet", SEV_WARNING)
 
     def _cmd_flight_termination(
         self, req: CommandRequest, est: Estimate, now_us: int

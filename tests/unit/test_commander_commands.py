@@ -177,15 +177,6 @@ def test_unknown_commands_are_unsupported(cmd: int) -> None:
     assert c.handle_command(command(cmd), estimate_at(), 0).result == UNSUPPORTED
 
 
-def test_inject_failure_gated_by_sys_failure_en() -> None:
-    params = default_store()
-    c = Commander(params, PX4_SITL_HOME)
-    out = c.handle_command(command(420, 0, 0), estimate_at(), 0)
-    assert out.result == DENIED and out.text is not None and "SYS_FAILURE_EN" in out.text
-    params.set("SYS_FAILURE_EN", 1)
-    assert c.handle_command(command(420, 0, 0), estimate_at(), 0).result == UNSUPPORTED
-
-
 def test_reboot_accepted_when_disarmed_and_denied_when_armed() -> None:
     c = fresh_commander()
     est = estimate_at()
