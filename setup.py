@@ -1,6 +1,6 @@
 """Build hook for the optional C accelerators; all metadata lives in pyproject.toml.
 
-``sim._fastplant`` (the plant step), ``autopilot._ekfkernels`` (the EKF covariance
+``sim._fastplant`` (the plant step), ``autopilot.estimation._ekfkernels`` (the EKF covariance
 arithmetic) and ``autopilot.control._fastinner`` (attitude + rate loops + mixer) are
 ``optional``: without a C compiler or Python headers the build prints a warning and the
 install goes on, and the Python / numpy references run instead.
@@ -22,8 +22,8 @@ setup(
             optional=True,
         ),
         Extension(
-            "autopilot._ekfkernels",
-            sources=["autopilot/_ekfkernels.c"],
+            "autopilot.estimation._ekfkernels",
+            sources=["autopilot/estimation/_ekfkernels.c"],
             extra_compile_args=_FLAGS,
             optional=True,
         ),

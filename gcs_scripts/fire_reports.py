@@ -121,7 +121,7 @@ def offset_ne_m(
     from_lat_deg: float, from_lon_deg: float, lat_deg: float, lon_deg: float
 ) -> tuple[float, float]:
     """(north_m, east_m) of a point from another: the tangent plane with the WGS-84 radii
-    of curvature at the first point (cm-accurate over a few km, as sim/geodesy.py)."""
+    of curvature at the first point (cm-accurate over a few km, as autopilot/lib/geodesy.py)."""
     s = math.sin(math.radians(from_lat_deg))
     d = 1.0 - WGS84_E2 * s * s
     r_meridian = WGS84_A_M * (1.0 - WGS84_E2) / (d * math.sqrt(d))

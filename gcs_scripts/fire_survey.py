@@ -1,6 +1,6 @@
 """Survey an area for fire with MAVSDK (native binding 4.x), as a ground station would.
 
-Plans a lawnmower over the area (autopilot.survey_patterns) with the thermal camera's
+Plans a lawnmower over the area (autopilot.tools.survey_patterns) with the thermal camera's
 ground swath at the survey altitude (sim.thermal_camera.ThermalCameraParams FOV) and the
 chosen side overlap, uploads it (gimbal nadir, camera triggered by distance), arms, flies
 it, returns to launch and waits for the disarm. Meanwhile it collects the fire reports:
@@ -34,15 +34,15 @@ from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from mavsdk.component_type import ComponentType
 from shapely.geometry import Polygon
 
-from autopilot import survey_patterns as sp
-from autopilot import survey_tool
-from autopilot.cli_errors import ConfigError
-from autopilot.mission_item import MissionItem
-from autopilot.qgc_plan import save_plan
-from autopilot.zones import Zone, zones_from_scenario
+from autopilot.lib.config_error import ConfigError
+from autopilot.lib.geodesy import GeoOrigin
+from autopilot.msg.mission_item import MissionItem
+from autopilot.navigation.zones import Zone, zones_from_scenario
+from autopilot.sitl.qgc_plan import save_plan
+from autopilot.tools import survey_patterns as sp
+from autopilot.tools import survey_tool
 from gcs_scripts.fire_reports import DetectionLog, FireRecord, format_table, write_csv
 from gcs_scripts.fly_plan import FlightError, _arm, _wait_health, script_main
-from sim.geodesy import GeoOrigin
 from sim.thermal_camera import ThermalCameraParams
 from sim.world import ScenarioError, load_scenario
 

@@ -17,18 +17,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sim.geodesy import GeoOrigin
+from autopilot.lib.geodesy import GeoOrigin
+from autopilot.msg.sensors import GPS_FIX_TYPE_NO_FIX, BaroSample, GnssFix, ImuSample, MagSample
 from sim.gnss_receiver import GnssReceiver
 from sim.plant import PlantState
-from sim.sensors import (
-    GPS_FIX_TYPE_NO_FIX,
-    BaroSample,
-    GnssFix,
-    ImuSample,
-    MagSample,
-    SensorSuite,
-    isa_altitude_m,
-)
+from sim.sensors import SensorSuite, isa_altitude_m
 
 Vec3 = tuple[float, float, float]
 

@@ -21,7 +21,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-from sim.geodesy import wrap_pi
+from autopilot.lib.geodesy import wrap_pi
 
 MAV_CMD_DO_MOUNT_CONTROL = 205
 MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.geodesy import WGS84_A_M, WGS84_E2
+from autopilot.lib.geodesy import WGS84_A_M, WGS84_E2
 
 MU_EARTH_M3_S2 = 3.986005e14
 """WGS-84 gravitational parameter as used by GPS (IS-GPS-200)."""

@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, GnssFix
 from sim.gnss_constellation import Constellation, gps_constellation
-from sim.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, GnssFix
 from sim.world import LOS_ATTENUATED, LOS_CLEAR, World, map_grid
 
 if TYPE_CHECKING:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from sim.rotation import Quat, yaw_from_quat
+from autopilot.lib.rotation import Quat, yaw_from_quat
 from sim.vehicle_params import GRAVITY_M_S2, VehicleParams
 
 

@@ -26,10 +26,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from functools import partial
 
+from autopilot.lib.rotation import euler_from_quat, quat_from_euler
 from sim.battery import OCV_SHAPE, open_circuit_voltage_v
 from sim.ground import resting_quat, thrust_lifts_off, touchdown_rates_rad_s
 from sim.rigid_body import BodyConstants, body_constants, rk4_step
-from sim.rotation import euler_from_quat, quat_from_euler
 from sim.rotors import motor_ode_coefficients
 from sim.vehicle_params import GRAVITY_M_S2, VehicleParams
 

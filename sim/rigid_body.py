@@ -25,7 +25,7 @@ and this runs 250 times per simulated second). A unit test holds the two togethe
 
 from __future__ import annotations
 
-from sim.rotation import Quat, Vec3
+from autopilot.lib.rotation import Quat, Vec3
 from sim.vehicle_params import GRAVITY_M_S2, VehicleParams
 
 RotorInputs = tuple[float, float, float, float, float]

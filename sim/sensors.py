@@ -19,14 +19,19 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from sim.geodesy import GeoOrigin
+from autopilot.lib.geodesy import GeoOrigin
+from autopilot.msg.sensors import (
+    GPS_FIX_TYPE_3D_FIX,
+    BaroSample,
+    GnssFix,
+    ImuSample,
+    MagSample,
+)
 from sim.plant import PlantState
 from sim.vehicle_params import GRAVITY_M_S2
 
 Vec3 = tuple[float, float, float]
 
-GPS_FIX_TYPE_NO_FIX = 0
-GPS_FIX_TYPE_3D_FIX = 3
 
 # ISA troposphere (ICAO Doc 7488): p = p0 (1 - L h / T0)^(g M / (R L))
 ISA_P0_PA = 101325.0
@@ -50,52 +55,10 @@ def isa_temperature_c(alt_amsl_m: float) -> float:
     return ISA_T0_K - ISA_LAPSE_K_M * alt_amsl_m - 273.15
 
 
-@dataclass(frozen=True, slots=True)
-class ImuSample:
-    time_us: int
-    accel_body_m_s2: Vec3
-    """Specific force (at rest, level: (0, 0, -g))."""
-    gyro_rad_s: Vec3
-
-
 # slot setters: the hot samples are built without the frozen __init__'s per-field
 # object.__setattr__ (~1 us per sample at 250 Hz)
 _new = object.__new__
 _SET_IMU_T, _SET_IMU_A, _SET_IMU_G = (getattr(ImuSample, f.name).__set__ for f in fields(ImuSample))
-
-
-@dataclass(frozen=True, slots=True)
-class BaroSample:
-    time_us: int
-    pressure_pa: float
-    temperature_c: float
-    alt_amsl_m: float
-    """Barometric (ISA) altitude computed from the measured pressure."""
-
-
-@dataclass(frozen=True, slots=True)
-class MagSample:
-    time_us: int
-    field_body_gauss: Vec3
-
-
-@dataclass(frozen=True, slots=True)
-class GnssFix:
-    time_us: int
-    """Time of the measurement; the fix is delivered ``gnss_latency_s`` later."""
-    lat_deg: float
-    lon_deg: float
-    alt_amsl_m: float
-    vel_ned_m_s: Vec3
-    fix_type: int
-    """MAVLink GPS_FIX_TYPE: 0 no fix, 3 3D fix."""
-    satellites: int
-    eph_m: float
-    epv_m: float
-    hdop: float
-    vdop: float
-    cog_rad: float
-    """Course over ground in [0, 2 pi), from the measured velocity."""
 
 
 @dataclass(frozen=True, slots=True)

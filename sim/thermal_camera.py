@@ -2,7 +2,7 @@
 
 The camera knows nothing of where the vehicle is: it sees the true world from its true
 pose and reports detections in pixel coordinates. Geolocating them is the vehicle's job
-(``autopilot.fire_detection``) with its own estimate, so estimation error shows up in
+(``autopilot.payload.fire_detection``) with its own estimate, so estimation error shows up in
 where fires are reported. The model is documented in docs/thermal_camera.md.
 
 Frames. Camera frame: x along the optical axis, y to the image right, z to the image

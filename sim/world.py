@@ -21,7 +21,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from sim.geodesy import GeoOrigin
+from autopilot.lib.geodesy import GeoOrigin
 
 if TYPE_CHECKING:
     from sim.fire_scenario import FireSpec

@@ -22,10 +22,10 @@ from autopilot.control.gains import Gains
 from autopilot.control.mixer import Duties6, Mixer, MixerGeometry
 from autopilot.control.position_control import PositionController
 from autopilot.control.rate_control import RateController
-from autopilot.estimate import Estimate
-from autopilot.estimator import inner_view
-from autopilot.params import ParamStore
-from autopilot.setpoint import ControlMode, Setpoint
+from autopilot.estimation.estimator import inner_view
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.setpoint import ControlMode, Setpoint
+from autopilot.params.registry import ParamStore
 from sim.vehicle_params import VehicleParams
 
 Quat = tuple[float, float, float, float]

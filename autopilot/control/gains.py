@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from autopilot.params import ParamDef, ParamStore
+from autopilot.params.registry import ParamDef, ParamStore
 
 PARAMS: tuple[ParamDef, ...] = (
     # --- position / velocity (mc_pos_control) -------------------------------------------

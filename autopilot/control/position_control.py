@@ -28,7 +28,7 @@ import math
 
 from autopilot.control.gains import Gains
 from autopilot.control.pid import PID
-from autopilot.setpoint import Setpoint
+from autopilot.msg.setpoint import Setpoint
 
 GRAVITY_M_S2 = 9.80665
 Quat = tuple[float, float, float, float]

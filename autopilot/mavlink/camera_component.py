@@ -25,7 +25,7 @@ from collections.abc import Callable, Sequence
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.mavlink.codec import Codec, MAVLinkMessage
-from autopilot.payload import CAMERA_COMMANDS, FireReported, PayloadReport, PhotoTaken
+from autopilot.payload.payload import CAMERA_COMMANDS, FireReported, PayloadReport, PhotoTaken
 from sim.thermal_camera import ThermalCameraParams
 
 MAV_COMP_ID_CAMERA = mav.MAV_COMP_ID_CAMERA  # 100

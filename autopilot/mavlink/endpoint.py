@@ -27,7 +27,7 @@ from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.mission_transfer import ItemValidator, MissionTransfer, PlanValidator
 from autopilot.mavlink.param_protocol import ParamProtocol
 from autopilot.mavlink.telemetry_scheduler import US_PER_S, TelemetryScheduler
-from autopilot.params import ParamStore
+from autopilot.params.registry import ParamStore
 
 HEARTBEAT_ID = mavlink2.MAVLINK_MSG_ID_HEARTBEAT
 

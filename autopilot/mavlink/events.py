@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from autopilot.mavlink.codec import MAVLinkMessage
-from autopilot.mission_item import MissionItem
+from autopilot.msg.mission_item import MissionItem
 
 
 @dataclass(frozen=True, slots=True)

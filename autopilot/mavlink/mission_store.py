@@ -6,7 +6,7 @@ import struct
 import zlib
 from collections.abc import Iterable
 
-from autopilot.mission_item import (
+from autopilot.msg.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,
     MISSION_TYPE_RALLY,

@@ -19,7 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from autopilot.mavlink.codec import MAVLinkMessage
 from autopilot.mavlink.events import Event, MissionCleared, MissionSetCurrent, MissionStored
 from autopilot.mavlink.mission_store import MISSION_TYPES, MissionStore
-from autopilot.mission_item import MissionItem
+from autopilot.msg.mission_item import MissionItem
 
 SendFn = Callable[[MAVLinkMessage], None]
 NotifyFn = Callable[[int, str], None]

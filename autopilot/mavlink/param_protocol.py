@@ -20,7 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.mavlink.codec import MAVLinkMessage
 from autopilot.mavlink.events import Event, ParamChanged
-from autopilot.params import ParamError, ParamStore
+from autopilot.params.registry import ParamError, ParamStore
 
 REAL32 = mavlink2.MAV_PARAM_TYPE_REAL32
 INT32 = mavlink2.MAV_PARAM_TYPE_INT32

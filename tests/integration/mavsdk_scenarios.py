@@ -18,7 +18,7 @@ from typing import Any, Protocol, TypeVar
 
 import pytest
 
-from sim.geodesy import GeoOrigin
+from autopilot.lib.geodesy import GeoOrigin
 from tests.integration.missions import HOME, Waypoint
 
 T = TypeVar("T")

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.lib.geodesy import PX4_SITL_HOME
 
 HOME = PX4_SITL_HOME  # 47.397742, 8.545594, 488 m
 REPO = Path(__file__).resolve().parents[2]

@@ -26,8 +26,8 @@ from urllib.parse import parse_qs, urlsplit
 import pytest
 from shapely.geometry import Point
 
-from autopilot.mission_item import MissionItem
-from autopilot.qgc_plan import save_plan
+from autopilot.msg.mission_item import MissionItem
+from autopilot.sitl.qgc_plan import save_plan
 from sim.fire import FireModel
 from sim.world import load_scenario
 from tests.integration import mavsdk_scenarios as sc
@@ -75,7 +75,7 @@ def fire_plan(path: Path) -> Path:
 @functools.cache
 def true_fire() -> FireModel:
     """The fire the vehicle process simulates (same scenario and seed, built the same way)."""
-    from autopilot.vehicle import Vehicle, VehicleConfig
+    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 
     scenario = load_scenario(FIRE_SCENARIO)
     v = Vehicle(VehicleConfig(seed=SEED, scenario=scenario, home=scenario.home))

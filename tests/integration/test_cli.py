@@ -21,8 +21,8 @@ HEXSITL = Path(sys.executable).parent / "hexsitl"
 
 
 def hexsitl(*args: str, timeout_s: float = 30.0) -> subprocess.CompletedProcess[str]:
-    """The console script when installed, else ``python -m autopilot.cli``."""
-    exe = [str(HEXSITL)] if HEXSITL.is_file() else [sys.executable, "-m", "autopilot.cli"]
+    """The console script when installed, else ``python -m autopilot.sitl.cli``."""
+    exe = [str(HEXSITL)] if HEXSITL.is_file() else [sys.executable, "-m", "autopilot.sitl.cli"]
     return subprocess.run(
         [*exe, *args], capture_output=True, text=True, timeout=timeout_s, cwd=REPO,
         stdin=subprocess.DEVNULL,

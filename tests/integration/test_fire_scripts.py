@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.lib.geodesy import PX4_SITL_HOME
 from tests.integration.vehicle_process import VehicleProcess, free_udp_port
 
 pytestmark = pytest.mark.integration

@@ -1,4 +1,4 @@
-"""Issue 3's flown GNSS and wind figures, in-process (autopilot.gnss_figures; the tables in
+"""Issue 3's flown GNSS and wind figures, in-process (autopilot.tools.gnss_figures; the tables in
 docs/gnss_model.md and docs/estimator_and_wind.md come from the same functions).
 
 The vehicle flies on the EKF (SYS_EST_TRUTH 0) over the default scenario's receiver:
@@ -13,7 +13,7 @@ import statistics
 
 import pytest
 
-from autopilot.gnss_figures import (
+from autopilot.tools.gnss_figures import (
     LegRun,
     SurveyRun,
     fly_leg,

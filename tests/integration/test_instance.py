@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.runner import RunOptions
+from autopilot.sitl.runner import RunOptions
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -41,7 +41,7 @@ def test_two_instances_fly_side_by_side_with_their_own_sysid() -> None:
             socks.append(s)
             procs.append(
                 subprocess.Popen(
-                    [sys.executable, "-m", "autopilot.cli", "run", "--instance", str(instance),
+                    [sys.executable, "-m", "autopilot.sitl.cli", "run", "--instance", str(instance),
                      "--api-port", str(s.getsockname()[1]), "--api-local-port", "0",
                      "--no-gcs-link", "--exit-after", "20"],
                     cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

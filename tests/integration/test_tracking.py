@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from autopilot.flight_log import load_flight_log
+from autopilot.sitl.flight_log import load_flight_log
 from tests.integration.missions import survey_waypoints, write_plan
 from tests.integration.vehicle_process import VehicleProcess
 

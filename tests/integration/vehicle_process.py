@@ -1,4 +1,4 @@
-"""Start and stop the real vehicle process (``python -m autopilot.cli run``) for the tests.
+"""Start and stop the real vehicle process (``python -m autopilot.sitl.cli run``) for the tests.
 
 The vehicle sends its API link to a UDP port the client listens on; the test picks that
 port free beforehand and lets the vehicle take an ephemeral local port, read back from
@@ -47,7 +47,7 @@ def vehicle_command(
     extra: tuple[str, ...] = (),
 ) -> list[str]:
     cmd = [
-        sys.executable, "-m", "autopilot.cli", "run",
+        sys.executable, "-m", "autopilot.sitl.cli", "run",
         "--speedup", speedup,
         "--seed", str(seed),
         "--api-port", str(client_port),

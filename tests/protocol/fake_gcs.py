@@ -17,9 +17,9 @@ from autopilot.mavlink.codec import Codec, MAVLinkMessage
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import Event
 from autopilot.mavlink.mission_store import MissionStore
-from autopilot.mission_item import MissionItem
-from autopilot.mission_validation import validate_item, validate_plan
-from autopilot.params import ParamDef, ParamStore
+from autopilot.msg.mission_item import MissionItem
+from autopilot.navigation.mission_validation import validate_item, validate_plan
+from autopilot.params.registry import ParamDef, ParamStore
 
 VEHICLE = (1, 1)
 GCS = (245, 190)  # MAVSDK's own ids

@@ -19,7 +19,6 @@ from hypothesis import strategies as st
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
-from autopilot.fire_detection import DetectionRecord, FireTrack
 from autopilot.mavlink.camera_component import (
     CAPABILITY_FLAGS,
     MAV_COMP_ID_CAMERA,
@@ -27,7 +26,8 @@ from autopilot.mavlink.camera_component import (
     CameraComponent,
     camera_quat_wxyz,
 )
-from autopilot.payload import FireReported, PhotoTaken
+from autopilot.payload.fire_detection import DetectionRecord, FireTrack
+from autopilot.payload.payload import FireReported, PhotoTaken
 from tests.protocol.fake_gcs import make_vehicle
 
 NAN = math.nan
@@ -379,7 +379,7 @@ def test_endpoint_routes_camera_traffic_and_broadcast_commands_to_the_component(
 
 
 def test_the_vehicle_answers_for_its_camera_and_geotags_a_photo() -> None:
-    from autopilot.vehicle import Vehicle, VehicleConfig
+    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 
     v = Vehicle(VehicleConfig(links=2))
     sink: list[bytes] = []
@@ -411,7 +411,7 @@ def test_the_vehicle_answers_for_its_camera_and_geotags_a_photo() -> None:
 def test_the_camera_beats_right_after_the_autopilot_in_the_same_batch() -> None:
     # mavsdk_server (mavsdk-grpc 4.0) waits for the first system it discovers to have an
     # autopilot: a client that starts listening must never meet the camera's beat first
-    from autopilot.vehicle import Vehicle, VehicleConfig
+    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 
     v = Vehicle(VehicleConfig(links=2))
     rx = [mav.MAVLink(None), mav.MAVLink(None)]

@@ -17,10 +17,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.bench import standard_mission
 from autopilot.mavlink.codec import Codec, payload_packer
-from autopilot.telemetry_source import VehicleTelemetry
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.telemetry_source import VehicleTelemetry
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+from autopilot.tools.bench import standard_mission
 
 CLASSES = sorted(mavlink2.mavlink_map.values(), key=lambda c: c.id)
 

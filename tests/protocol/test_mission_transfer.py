@@ -11,8 +11,8 @@ from pymavlink.dialects.v20 import common as mavlink2
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import MissionCleared, MissionSetCurrent, MissionStored
 from autopilot.mavlink.mission_store import MissionStore, plan_id
-from autopilot.mission_item import MissionItem
-from autopilot.mission_validation import validate_item, validate_plan
+from autopilot.msg.mission_item import MissionItem
+from autopilot.navigation.mission_validation import validate_item, validate_plan
 from tests.protocol.fake_gcs import (
     VEHICLE,
     Gcs,
@@ -289,7 +289,7 @@ def test_mission_addressed_to_another_system_is_ignored() -> None:
 
 
 def test_vehicle_validator_table() -> None:
-    # the endpoint is driven with the vehicle's own validators (autopilot.mission_validation)
+    # the endpoint is driven with the vehicle's own validators (navigation.mission_validation)
     def item(
         cmd: int, frame: int, mtype: int = 0, p1: float = 0.0, x: int = 1, p2: float = 0.0
     ) -> MissionItem:

@@ -9,7 +9,7 @@ from collections.abc import Callable
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from autopilot.vehicle import Vehicle
+from autopilot.sitl.vehicle import Vehicle
 
 NAN = math.nan
 STEP_S = 0.02  # one outer-loop tick

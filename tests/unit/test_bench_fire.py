@@ -1,4 +1,4 @@
-"""autopilot.bench_fire: the metric functions on synthetic detection records and logs, the
+"""autopilot.tools.bench_fire: the metric functions on synthetic detection records and logs, the
 open (no degraded area) variant of the scenario, the CLI's input checks, and a 30 s piece
 of the headless survey flight."""
 
@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from autopilot.bench_fire import (
+from autopilot.lib.config_error import ConfigError
+from autopilot.payload.fire_detection import DetectionRecord
+from autopilot.tools.bench_fire import (
     Flight,
     add_arguments,
     demo_plan_path,
@@ -32,8 +34,6 @@ from autopilot.bench_fire import (
     takeoff_time_s,
     track_counts,
 )
-from autopilot.cli_errors import ConfigError
-from autopilot.fire_detection import DetectionRecord
 from sim.world import load_scenario
 
 

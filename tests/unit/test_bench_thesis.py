@@ -1,4 +1,4 @@
-"""autopilot.bench_thesis: the scoring on a hand-built log, the CLI's input checks, and one
+"""autopilot.tools.bench_thesis: the scoring on a hand-built log, the CLI's input checks, and one
 short case flown end to end (helix 4.4 for 8 s on ground truth with noiseless sensors, with
 the run-up and from a standing start)."""
 
@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.bench_thesis import (
+from autopilot.lib.config_error import ConfigError
+from autopilot.navigation.trajectory import RunUp, thesis_case
+from autopilot.tools.bench_thesis import (
     CaseResult,
     add_arguments,
     fly_case,
@@ -23,8 +25,6 @@ from autopilot.bench_thesis import (
     thesis_ratio,
     tracking_metrics,
 )
-from autopilot.cli_errors import ConfigError
-from autopilot.trajectory import RunUp, thesis_case
 
 
 def _synthetic() -> tuple[np.ndarray, ...]:
@@ -181,7 +181,7 @@ def test_json_shape(short_helix: list[CaseResult]) -> None:
 
 
 def test_plots_are_written(short_helix: list[CaseResult], tmp_path: Path) -> None:
-    from autopilot.bench_thesis import write_plots
+    from autopilot.tools.bench_thesis import write_plots
 
     (path,) = write_plots(short_helix, tmp_path)
     assert path.name == "thesis_4_4.png" and path.stat().st_size > 20_000

@@ -7,12 +7,13 @@ import sys
 
 PROBE = """
 import sys
-from autopilot.cli import build_parser
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.cli import build_parser
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 build_parser(["run"]).parse_args(["run"])
 Vehicle(VehicleConfig())
 heavy = ("scipy.interpolate", "scipy.signal", "scipy.sparse", "scipy.spatial",
-         "autopilot.planner", "autopilot.linear_model", "autopilot.report", "sim.fire",
+         "autopilot.navigation.planner", "autopilot.tools.linear_model",
+         "autopilot.tools.report", "sim.fire",
          "matplotlib")
 print(",".join(m for m in heavy if m in sys.modules))
 """
@@ -25,9 +26,9 @@ def test_run_and_a_vehicle_without_fire_load_no_offline_tool() -> None:
 
 
 def test_the_full_parser_still_knows_every_tool() -> None:
-    from autopilot.cli import build_parser
+    from autopilot.sitl.cli import build_parser
 
     args = build_parser().parse_args(["plan", "route", "--start", "0,0", "--goal", "10,10"])
-    assert args.plan_command == "route" and args.tool_module == "autopilot.plan_tool"
+    assert args.plan_command == "route" and args.tool_module == "autopilot.tools.plan_tool"
     args = build_parser(["bench", "thesis"]).parse_args(["bench", "thesis", "--cases", "4.4"])
     assert args.cases == "4.4"

@@ -9,17 +9,17 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.commander import Commander
-from autopilot.commander_events import (
+from autopilot.commander.commander import Commander
+from autopilot.commander.px4_modes import FlightMode
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.commander_events import (
     ACCEPTED,
     DENIED,
     TEMPORARILY_REJECTED,
     UNSUPPORTED,
 )
-from autopilot.mission_item import MissionItem
-from autopilot.params import default_store
-from autopilot.px4_modes import FlightMode
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.msg.mission_item import MissionItem
+from autopilot.params.registry import default_store
 
 try:
     from tests.unit.test_commander_sim import Sim, command, estimate_at

@@ -8,11 +8,16 @@ import math
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.commander import LANDED_IN_AIR, LANDED_LANDING, LANDED_ON_GROUND, LANDED_TAKEOFF
-from autopilot.commander_events import ACCEPTED, TEMPORARILY_REJECTED
-from autopilot.flight_tasks import ReturnPhase
-from autopilot.px4_modes import FlightMode
-from autopilot.setpoint import ControlMode
+from autopilot.commander.commander import (
+    LANDED_IN_AIR,
+    LANDED_LANDING,
+    LANDED_ON_GROUND,
+    LANDED_TAKEOFF,
+)
+from autopilot.commander.px4_modes import FlightMode
+from autopilot.msg.commander_events import ACCEPTED, TEMPORARILY_REJECTED
+from autopilot.msg.setpoint import ControlMode
+from autopilot.navigation.flight_tasks import ReturnPhase
 
 try:
     from tests.unit.test_commander_sim import Sim, command

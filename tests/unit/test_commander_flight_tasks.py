@@ -8,7 +8,7 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autopilot.flight_tasks import (
+from autopilot.navigation.flight_tasks import (
     LegTracker,
     MotionLimits,
     OrbitTask,
@@ -16,7 +16,7 @@ from autopilot.flight_tasks import (
     land_descent_rate_m_s,
     stopping_point,
 )
-from autopilot.params import default_store
+from autopilot.params.registry import default_store
 
 try:
     from tests.unit.test_commander_sim import estimate_at

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from autopilot.land_detector import LandDetector
-from autopilot.params import default_store
+from autopilot.commander.land_detector import LandDetector
+from autopilot.params.registry import default_store
 
 try:
     from tests.unit.test_commander_sim import estimate_at

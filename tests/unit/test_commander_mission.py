@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 
-from autopilot.commander_events import ACCEPTED, TEMPORARILY_REJECTED
-from autopilot.mission_executor import ACTIVE, COMPLETE, NOT_STARTED, PAUSED
-from autopilot.mission_item import MissionItem
-from autopilot.px4_modes import FlightMode
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.commander.px4_modes import FlightMode
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.commander_events import ACCEPTED, TEMPORARILY_REJECTED
+from autopilot.msg.mission_item import MissionItem
+from autopilot.navigation.mission_executor import ACTIVE, COMPLETE, NOT_STARTED, PAUSED
 
 try:
     from tests.unit.test_commander_sim import Sim, command

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.px4_modes import (
+from autopilot.commander.px4_modes import (
     FlightMode,
     base_mode,
     custom_mode,
@@ -44,7 +44,7 @@ def test_custom_mode_encoding(mode: FlightMode, expected: int) -> None:
         (4, 0, FlightMode.MISSION),  # PX4: AUTO without a sub mode is MISSION
         (4, 3, FlightMode.LOITER),
         (4, 7, None),  # reserved auto sub mode
-        (4, 8, FlightMode.FOLLOW_TARGET),  # Follow Target (autopilot/fire_tracking.py)
+        (4, 8, FlightMode.FOLLOW_TARGET),  # Follow Target (autopilot/payload/fire_tracking.py)
         (3, 0, FlightMode.POSCTL),
         (3, 1, FlightMode.ORBIT),
         (6, 0, FlightMode.OFFBOARD),

@@ -13,13 +13,13 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from autopilot.commander import Commander
-from autopilot.commander_events import ItemReached, Outbound, StatusText
-from autopilot.estimate import Estimate
+from autopilot.commander.commander import Commander
+from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin, wrap_pi
 from autopilot.mavlink.events import CommandRequest
-from autopilot.params import ParamStore, default_store
-from autopilot.setpoint import ControlMode, Setpoint
-from sim.geodesy import PX4_SITL_HOME, GeoOrigin, wrap_pi
+from autopilot.msg.commander_events import ItemReached, Outbound, StatusText
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.setpoint import ControlMode, Setpoint
+from autopilot.params.registry import ParamStore, default_store
 
 KP = 1.0  # 1/s: position error to velocity
 TAU_S = 0.15  # velocity response time constant

@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from autopilot.params import default_store
-from autopilot.px4_modes import FlightMode
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.commander.px4_modes import FlightMode
+from autopilot.params.registry import default_store
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.world import load_scenario
 
 NAN = math.nan

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from autopilot.control.attitude_control import AttitudeController
-from sim.rotation import quat_from_euler, quat_multiply
+from autopilot.lib.rotation import quat_from_euler, quat_multiply
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 NO_LIMIT = (100.0, 100.0, 100.0)

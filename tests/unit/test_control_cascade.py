@@ -8,9 +8,9 @@ import pytest
 
 from autopilot.control.cascade import ControlCascade
 from autopilot.control.gains import PARAMS, control_store
-from autopilot.estimate import Estimate
-from autopilot.params import MAX_NAME_LEN
-from autopilot.setpoint import IDLE, ControlMode, Setpoint
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.setpoint import IDLE, ControlMode, Setpoint
+from autopilot.params.registry import MAX_NAME_LEN
 from sim.rotors import steady_rotor_speed_rad_s
 from sim.vehicle_params import DEFAULT_VEHICLE as P
 from sim.vehicle_params import GRAVITY_M_S2

@@ -11,11 +11,11 @@ import pytest
 
 from autopilot.control.cascade import ControlCascade
 from autopilot.control.gains import control_store
-from autopilot.estimate import Estimate
-from autopilot.params import ParamStore
-from autopilot.setpoint import IDLE, ControlMode, Setpoint
+from autopilot.lib.rotation import euler_from_quat
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.setpoint import IDLE, ControlMode, Setpoint
+from autopilot.params.registry import ParamStore
 from sim.plant import PlantState, initial_state, step
-from sim.rotation import euler_from_quat
 from sim.vehicle_params import DEFAULT_VEHICLE as P
 from sim.vehicle_params import hover_rotor_speed_rad_s
 

@@ -15,8 +15,8 @@ from autopilot.control.position_control import (
     feedforward_lead_s,
     quat_from_body_z_yaw,
 )
-from autopilot.setpoint import ControlMode, Setpoint
-from sim.rotation import euler_from_quat, rotate_body_to_earth
+from autopilot.lib.rotation import euler_from_quat, rotate_body_to_earth
+from autopilot.msg.setpoint import ControlMode, Setpoint
 
 NAN = math.nan
 HOLD_AT = (0.0, 0.0, -10.0)

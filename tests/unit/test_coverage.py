@@ -1,4 +1,4 @@
-"""autopilot.coverage: achieved camera coverage from a flight log and planned coverage from a
+"""autopilot.tools.coverage: achieved camera coverage from a flight log and planned coverage from a
 plan, on hand-computed straight-line cases.
 
 Default thermal camera: hfov 45 deg, vfov 35 deg, 2 frames/s. At 50 m over flat ground a
@@ -17,15 +17,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon, box
 
-from autopilot import survey_patterns as sp
-from autopilot.coverage import (
+from autopilot.sitl.qgc_plan import load_plan
+from autopilot.tools import survey_patterns as sp
+from autopilot.tools.coverage import (
     achieved_coverage,
     camera_footprints,
     frame_rows,
     planned_coverage,
     survey_lines,
 )
-from autopilot.qgc_plan import load_plan
 from sim.world import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -17,14 +17,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
-from autopilot.ekf import PARAMS, Ekf, EkfParams
-from autopilot.ekf_imu import ImuAccumulator
-from autopilot.estimate import Estimate
-from autopilot.params import ParamStore
-from sim.geodesy import PX4_SITL_HOME, wrap_pi
+from autopilot.estimation.ekf import PARAMS, Ekf, EkfParams
+from autopilot.estimation.ekf_imu import ImuAccumulator
+from autopilot.lib.geodesy import PX4_SITL_HOME, wrap_pi
+from autopilot.lib.rotation import quat_from_euler, rotate_earth_to_body, yaw_from_quat
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.sensors import GnssFix, ImuSample
+from autopilot.params.registry import ParamStore
 from sim.plant import PlantState
-from sim.rotation import quat_from_euler, rotate_earth_to_body, yaw_from_quat
-from sim.sensors import GnssFix, ImuSample, SensorParams, SensorSuite
+from sim.sensors import SensorParams, SensorSuite
 
 G = 9.80665
 Vec3 = tuple[float, float, float]

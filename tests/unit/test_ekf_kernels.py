@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autopilot.ekf_kernels import N, NumpyKernels, compiled_kernels
+from autopilot.estimation.ekf_kernels import N, NumpyKernels, compiled_kernels
 
 C = compiled_kernels()
 needs_c = pytest.mark.skipif(C is None, reason="C extension not built (no compiler)")

@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autopilot.estimate import Estimate
-from autopilot.estimator import TruthAnchoredEstimator, inner_view
-from sim.rotation import euler_from_quat, quat_from_euler
-from sim.sensors import GnssFix, ImuSample
+from autopilot.estimation.estimator import TruthAnchoredEstimator, inner_view
+from autopilot.lib.rotation import euler_from_quat, quat_from_euler
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.sensors import GnssFix, ImuSample
 
 IMU = ImuSample(0, (0.1, -0.2, -9.8), (0.01, 0.02, -0.03))
 

@@ -13,7 +13,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.commander_events import (
+from autopilot.commander.failsafe import (
+    BatteryLevel,
+    LinkMonitor,
+    PositionMonitor,
+    battery_action,
+    battery_level,
+)
+from autopilot.commander.px4_modes import FlightMode
+from autopilot.msg.commander_events import (
     ACCEPTED,
     SEV_CRITICAL,
     SEV_EMERGENCY,
@@ -23,15 +31,7 @@ from autopilot.commander_events import (
     Outbound,
     StatusText,
 )
-from autopilot.failsafe import (
-    BatteryLevel,
-    LinkMonitor,
-    PositionMonitor,
-    battery_action,
-    battery_level,
-)
-from autopilot.px4_modes import FlightMode
-from autopilot.setpoint import ControlMode
+from autopilot.msg.setpoint import ControlMode
 
 try:
     from tests.unit.test_commander_sim import DT_US, Sim, command

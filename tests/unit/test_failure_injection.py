@@ -11,9 +11,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 
-from autopilot.commander_events import ACCEPTED, DENIED, UNSUPPORTED
+from autopilot.commander.motor_failure_detector import MotorFailureDetector
 from autopilot.control.mixer import MixerGeometry
-from autopilot.failure_injection import (
+from autopilot.mavlink.events import CommandRequest
+from autopilot.msg.commander_events import ACCEPTED, DENIED, UNSUPPORTED
+from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, BaroSample, ImuSample
+from autopilot.sitl.failure_injection import (
     FAILURE_UNIT_SENSOR_BARO,
     FAILURE_UNIT_SENSOR_GPS,
     FAILURE_UNIT_SENSOR_GYRO,
@@ -21,9 +24,7 @@ from autopilot.failure_injection import (
     FAILURE_UNIT_SYSTEM_MOTOR,
     decide,
 )
-from autopilot.mavlink.events import CommandRequest
-from autopilot.motor_failure_detector import MotorFailureDetector
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.failures import (
     FAILURE_TYPE_GARBAGE,
     FAILURE_TYPE_OFF,
@@ -36,7 +37,6 @@ from sim.failures import (
     motor_mask,
 )
 from sim.plant import initial_state
-from sim.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, BaroSample, ImuSample
 from sim.vehicle_params import DEFAULT_VEHICLE
 
 NAN = math.nan

@@ -18,14 +18,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import autopilot.control.cascade as cascade_mod
-from autopilot.bench import standard_mission
 from autopilot.control.cascade import ControlCascade
 from autopilot.control.gains import control_store
-from autopilot.estimate import Estimate
-from autopilot.estimator import inner_view
-from autopilot.setpoint import ControlMode, Setpoint
-from autopilot.vehicle import Vehicle, VehicleConfig
-from sim.rotation import quat_from_euler
+from autopilot.estimation.estimator import inner_view
+from autopilot.lib.rotation import quat_from_euler
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.setpoint import ControlMode, Setpoint
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+from autopilot.tools.bench import standard_mission
 from sim.vehicle_params import DEFAULT_VEHICLE
 
 pytestmark = pytest.mark.skipif(not cascade_mod.ACCELERATED, reason="C accelerator not built")

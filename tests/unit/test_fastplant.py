@@ -18,10 +18,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import sim.plant as plant
-from autopilot.bench import standard_mission
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.lib.rotation import quat_from_euler
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+from autopilot.tools.bench import standard_mission
 from sim.plant import PlantState, initial_state, step_python, stepper
-from sim.rotation import quat_from_euler
 from sim.vehicle_params import DEFAULT_VEHICLE as P
 
 pytestmark = pytest.mark.skipif(not plant.ACCELERATED, reason="C accelerator not built")

@@ -13,12 +13,18 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 from shapely.geometry import LineString, Point, Polygon
 
-from autopilot import fence_check, geofence, mission_params
-from autopilot.fence_check import HOME_SEQ, KIND_INCLUSION, KIND_LEG, KIND_POINT, check_mission
-from autopilot.mission_item import MissionItem
-from autopilot.params import ParamStore
-from autopilot.zones import Zone, circle_zone, polygon_zone
-from sim.geodesy import GeoOrigin
+from autopilot.lib.geodesy import GeoOrigin
+from autopilot.msg.mission_item import MissionItem
+from autopilot.navigation import fence_check, geofence, mission_params
+from autopilot.navigation.fence_check import (
+    HOME_SEQ,
+    KIND_INCLUSION,
+    KIND_LEG,
+    KIND_POINT,
+    check_mission,
+)
+from autopilot.navigation.zones import Zone, circle_zone, polygon_zone
+from autopilot.params.registry import ParamStore
 
 ORIGIN = GeoOrigin(45.0, 7.6, 250.0)
 HOME = (0.0, 0.0)

@@ -12,17 +12,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autopilot.estimate import Estimate
-from autopilot.fire_detection import (
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.lib.rotation import quat_from_euler
+from autopilot.msg.estimate import Estimate
+from autopilot.payload.fire_detection import (
     CSV_COLUMNS,
     DetectionTracker,
     geolocate,
     load_detections_csv,
     save_detections_csv,
 )
-from sim.geodesy import PX4_SITL_HOME
 from sim.gimbal import GimbalState, GimbalTarget
-from sim.rotation import quat_from_euler
 from sim.thermal_camera import (
     CameraPose,
     Detection,

@@ -21,9 +21,12 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 from shapely.geometry import Point
 
-from autopilot.commander_events import ACCEPTED, TEMPORARILY_REJECTED
-from autopilot.fire_detection import DetectionRecord
-from autopilot.fire_tracking import (
+from autopilot.commander.px4_modes import FlightMode
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.mavlink.events import CommandRequest
+from autopilot.msg.commander_events import ACCEPTED, TEMPORARILY_REJECTED
+from autopilot.payload.fire_detection import DetectionRecord
+from autopilot.payload.fire_tracking import (
     FollowConfig,
     FollowTargetTask,
     FrontParams,
@@ -33,11 +36,8 @@ from autopilot.fire_tracking import (
     gimbal_aim,
     target_from_follow_target,
 )
-from autopilot.mavlink.events import CommandRequest
-from autopilot.px4_modes import FlightMode
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.fire import FireModel
-from sim.geodesy import PX4_SITL_HOME
 from sim.world import load_scenario
 
 try:

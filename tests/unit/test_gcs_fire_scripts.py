@@ -15,7 +15,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.demo import free_udp_port
+from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
+from autopilot.tools.demo import free_udp_port
 from gcs_scripts import fire_survey, fire_track, monitor
 from gcs_scripts.fire_reports import (
     DetectionLog,
@@ -30,7 +31,6 @@ from gcs_scripts.fire_reports import (
     parse_photo_url,
     write_csv,
 )
-from sim.geodesy import PX4_SITL_HOME, GeoOrigin
 
 HOME = PX4_SITL_HOME
 # WGS-84 metres per degree at 47.397742° (see test_gcs_scripts_cli.py for the arithmetic)
@@ -43,7 +43,7 @@ AREA = "125,-400;125,-200;275,-200;275,-400"  # 200 m E-W x 150 m N-S around (20
 
 
 def test_fire_text_as_the_vehicle_writes_it() -> None:
-    # autopilot/vehicle.py: f"Fire {id} at {lat:.6f}, {lon:.6f} ({conf:.0%})"
+    # autopilot/sitl/vehicle.py: f"Fire {id} at {lat:.6f}, {lon:.6f} ({conf:.0%})"
     assert parse_fire_text("Fire 12 at 47.399638, 8.541701 (57%)") == FireText(
         12, 47.399638, 8.541701, 0.57
     )

@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 
-from autopilot.demo import free_udp_port, vehicle_command
+from autopilot.tools.demo import free_udp_port, vehicle_command
 from gcs_scripts import fly_plan, fly_plan_pymavlink, monitor
 from gcs_scripts.plan_file import PlanFileError, PlanItem, item_differences, load_plan, parse_plan
 

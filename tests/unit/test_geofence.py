@@ -11,10 +11,10 @@ import math
 
 import pytest
 
-from autopilot import fence_check, geofence, mission_params
-from autopilot.geofence import GeofenceBreach, GeofenceMonitor
-from autopilot.params import ParamStore
-from autopilot.zones import circle_zone, polygon_zone
+from autopilot.navigation import fence_check, geofence, mission_params
+from autopilot.navigation.geofence import GeofenceBreach, GeofenceMonitor
+from autopilot.navigation.zones import circle_zone, polygon_zone
+from autopilot.params.registry import ParamStore
 
 HOME = (0.0, 0.0, 0.0)
 HELIPAD = circle_zone("hospital helipad", (-250.0, 250.0), 60.0, False, "scenario")

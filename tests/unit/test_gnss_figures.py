@@ -1,4 +1,4 @@
-"""autopilot.gnss_figures: the leg geometry, the statistics, the mission files and the map
+"""autopilot.tools.gnss_figures: the leg geometry, the statistics, the mission files and the map
 image, on hand-built inputs (the flown figures are tests/integration/test_gnss_missions.py)."""
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.bench import standard_mission
-from autopilot.gnss_figures import (
+from autopilot.sitl.qgc_plan import load_plan
+from autopilot.tools.bench import standard_mission
+from autopilot.tools.gnss_figures import (
     AUTO_MISSION,
     MAP_DPI,
     MAP_FIGSIZE_IN,
@@ -31,7 +32,6 @@ from autopilot.gnss_figures import (
     write_hdop_map_png,
     write_leg_plan,
 )
-from autopilot.qgc_plan import load_plan
 from sim.world import Obstacle, World, default_scenario
 
 HOME = default_scenario().home

@@ -15,7 +15,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, GnssFix
 from sim.gnss_constellation import (
     MU_EARTH_M3_S2,
     OMEGA_EARTH_RAD_S,
@@ -36,7 +37,6 @@ from sim.gnss_receiver import (
     write_hdop_png,
 )
 from sim.plant import initial_state
-from sim.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, GnssFix
 from sim.vehicle_params import DEFAULT_VEHICLE
 from sim.world import World, default_scenario, scenario_from_mapping
 

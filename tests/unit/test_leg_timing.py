@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.leg_timing import min_leg_time_s, required_cruise_m_s
+from autopilot.navigation.leg_timing import min_leg_time_s, required_cruise_m_s
 
 
 def leg_time_s(r: float, v: float, e: float, a: float) -> float:

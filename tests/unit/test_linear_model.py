@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from autopilot.linear_model import (
+from autopilot.tools.linear_model import (
     AXES,
     LOOP_DT_S,
     analytic_linearisation,

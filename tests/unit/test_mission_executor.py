@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 
-from autopilot.commander_events import ItemReached, PayloadCommand, StatusText
-from autopilot.mission_executor import (
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.commander_events import ItemReached, PayloadCommand, StatusText
+from autopilot.msg.mission_item import MissionItem
+from autopilot.navigation.mission_executor import (
     ACTIVE,
     COMPLETE,
     NO_MISSION,
@@ -13,9 +15,7 @@ from autopilot.mission_executor import (
     MissionExecutor,
     plan_id,
 )
-from autopilot.mission_item import MissionItem
-from autopilot.params import default_store
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.params.registry import default_store
 
 try:
     from tests.unit.test_commander_sim import estimate_at

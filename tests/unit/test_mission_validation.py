@@ -7,13 +7,13 @@ import math
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.mission_item import (
+from autopilot.msg.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,
     MISSION_TYPE_RALLY,
     MissionItem,
 )
-from autopilot.mission_validation import validate_item, validate_plan
+from autopilot.navigation.mission_validation import validate_item, validate_plan
 
 NAN = math.nan
 LAT, LON = 473977420, 85455940

@@ -17,7 +17,7 @@ import math
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.failures import tilt_rad
 
 NAN = math.nan

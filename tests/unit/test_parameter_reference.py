@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from autopilot.params import (
+from autopilot.params.registry import (
     MAX_NAME_LEN,
     ParamDef,
     ParamError,

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from autopilot.estimate import Estimate
-from autopilot.payload import (
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.estimate import Estimate
+from autopilot.payload.payload import (
     CMD_DO_GIMBAL_MANAGER_PITCHYAW,
     CMD_DO_SET_CAM_TRIGG_DIST,
     CMD_IMAGE_START_CAPTURE,
@@ -15,7 +16,6 @@ from autopilot.payload import (
     FireReported,
     PhotoTaken,
 )
-from sim.geodesy import PX4_SITL_HOME
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 NAN = float("nan")

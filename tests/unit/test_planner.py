@@ -11,9 +11,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
-from autopilot.mission_item import MissionItem
-from autopilot.mission_validation import ACCEPTED, validate_plan
-from autopilot.planner import (
+from autopilot.msg.mission_item import MissionItem
+from autopilot.navigation.mission_validation import ACCEPTED, validate_plan
+from autopilot.navigation.planner import (
     NO_FIX_HDOP,
     GnssCostMap,
     NoRouteError,
@@ -25,7 +25,7 @@ from autopilot.planner import (
     reroute_mission,
     route_margin_m,
 )
-from autopilot.zones import Zone, circle_zone, polygon_zone
+from autopilot.navigation.zones import Zone, circle_zone, polygon_zone
 from sim.gnss_receiver import hdop_map
 from sim.world import World, default_scenario
 

@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from autopilot.lib.rotation import quat_from_euler
 from sim.battery import open_circuit_voltage_v
 from sim.plant import PlantState, euler_from_quat, initial_state, step
 from sim.rigid_body import BodyState, body_constants, body_derivative, rk4_step
-from sim.rotation import quat_from_euler
 from sim.rotors import (
     ROTOR_SPIN,
     ROTOR_X_PER_ARM,

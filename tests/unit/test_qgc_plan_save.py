@@ -6,15 +6,15 @@ import json
 import math
 from pathlib import Path
 
-from autopilot.mission_item import (
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.mission_item import (
     MISSION_TYPE_FENCE,
     MISSION_TYPE_MISSION,
     MISSION_TYPE_RALLY,
     MissionItem,
 )
-from autopilot.qgc_plan import load_plan, save_plan
-from autopilot.timed_mission import TimedWaypoint, timed_mission_items
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.navigation.timed_mission import TimedWaypoint, timed_mission_items
+from autopilot.sitl.qgc_plan import load_plan, save_plan
 
 HOME = (PX4_SITL_HOME.lat_deg, PX4_SITL_HOME.lon_deg, PX4_SITL_HOME.alt_m)
 

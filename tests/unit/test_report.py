@@ -18,14 +18,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 from PIL import Image
 
-from autopilot import report, report_animation
-from autopilot.cli_errors import ConfigError
-from autopilot.flight_log import COLUMNS
-from autopilot.report_animation import frame_rows
-from autopilot.report_inputs import DETECTION_COLUMNS, load_inputs
-from autopilot.report_map import fit_aspect, hexacopter_segments
-from autopilot.report_summary import summarize
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.lib.config_error import ConfigError
+from autopilot.sitl.flight_log import COLUMNS
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+from autopilot.tools import report, report_animation
+from autopilot.tools.report_animation import frame_rows
+from autopilot.tools.report_inputs import DETECTION_COLUMNS, load_inputs
+from autopilot.tools.report_map import fit_aspect, hexacopter_segments
+from autopilot.tools.report_summary import summarize
 from sim.world import default_scenario
 
 DT_S = 0.5

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from autopilot import cli
-from autopilot.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION
-from autopilot.mission_validation import ACCEPTED, validate_plan
-from autopilot.planner import mission_path_ne
-from autopilot.qgc_plan import load_plan
-from autopilot.zones import circle_zone
+from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION
+from autopilot.navigation.mission_validation import ACCEPTED, validate_plan
+from autopilot.navigation.planner import mission_path_ne
+from autopilot.navigation.zones import circle_zone
+from autopilot.sitl import cli
+from autopilot.sitl.qgc_plan import load_plan
 from sim.world import default_scenario
 
 HOME = default_scenario().home

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.mavlink.codec import Codec
-from autopilot.runner import MAX_DATAGRAM_BYTES, datagrams
+from autopilot.sitl.runner import MAX_DATAGRAM_BYTES, datagrams
 
 
 def test_small_frames_share_one_datagram() -> None:

@@ -11,12 +11,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sim.geodesy import PX4_SITL_HOME, GeoOrigin
+from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
+from autopilot.lib.rotation import quat_from_euler
+from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GnssFix
 from sim.plant import PlantState, initial_state
-from sim.rotation import quat_from_euler
 from sim.sensors import (
-    GPS_FIX_TYPE_3D_FIX,
-    GnssFix,
     SensorParams,
     SensorSuite,
     isa_altitude_m,

@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon
 
-from autopilot import survey_patterns as sp
-from autopilot.mission_item import MISSION_TYPE_MISSION, MissionItem
-from autopilot.mission_validation import ACCEPTED, validate_item, validate_plan
-from autopilot.zones import circle_zone, polygon_zone
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.mission_item import MISSION_TYPE_MISSION, MissionItem
+from autopilot.navigation.mission_validation import ACCEPTED, validate_item, validate_plan
+from autopilot.navigation.zones import circle_zone, polygon_zone
+from autopilot.tools import survey_patterns as sp
 
 RECT = Polygon([(0.0, 0.0), (200.0, 0.0), (200.0, 100.0), (0.0, 100.0)])
 """200 m north x 100 m east."""

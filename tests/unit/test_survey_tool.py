@@ -8,13 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from autopilot import survey_patterns as sp
-from autopilot import survey_tool
-from autopilot.cli_errors import ConfigError
-from autopilot.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MissionItem
-from autopilot.mission_validation import ACCEPTED, validate_item, validate_plan
-from autopilot.qgc_plan import load_plan
-from autopilot.zones import zones_from_fence_items, zones_from_scenario
+from autopilot.lib.config_error import ConfigError
+from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MissionItem
+from autopilot.navigation.mission_validation import ACCEPTED, validate_item, validate_plan
+from autopilot.navigation.zones import zones_from_fence_items, zones_from_scenario
+from autopilot.sitl.qgc_plan import load_plan
+from autopilot.tools import survey_patterns as sp
+from autopilot.tools import survey_tool
 from sim.world import default_scenario
 
 RECT = "--polygon=0,0;200,0;200,100;0,100"
@@ -230,7 +230,7 @@ def test_a_half_square_km_survey_beside_a_zone_is_accepted_by_the_vehicle(
     # 700 m x 700 m over the fire scenario, whose farmstead no-fly zone (r 50 m at 300, 300)
     # sits inside the area: the pattern's own detours left a leg within the acceptance
     # radius of the zone, which the vehicle's upload check refused; the tool now routes it
-    from autopilot.vehicle import Vehicle, VehicleConfig
+    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
     from sim.world import load_scenario
 
     out = tmp_path / "big.plan"

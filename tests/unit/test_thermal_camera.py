@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from autopilot.lib.rotation import quat_from_euler, rotate_body_to_earth
 from sim import gimbal as gb
-from sim.rotation import quat_from_euler, rotate_body_to_earth
 from sim.thermal_camera import (
     CameraPose,
     FireField,

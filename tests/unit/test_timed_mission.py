@@ -7,16 +7,16 @@ import re
 
 import pytest
 
-from autopilot.mission_item import MISSION_TYPE_MISSION, MissionItem
-from autopilot.mission_validation import validate_item, validate_plan
-from autopilot.timed_mission import (
+from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.mission_item import MISSION_TYPE_MISSION, MissionItem
+from autopilot.navigation.mission_validation import validate_item, validate_plan
+from autopilot.navigation.timed_mission import (
     TimedMissionError,
     TimedWaypoint,
     leg_times_s,
     timed_mission_items,
 )
-from autopilot.vehicle import Vehicle, VehicleConfig
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.world import load_scenario
 
 NAN = math.nan

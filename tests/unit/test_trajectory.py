@@ -1,4 +1,4 @@
-"""autopilot.trajectory: the thesis's five references, 4-D waypoint legs, anchoring, the
+"""autopilot.navigation.trajectory: the thesis's five references, 4-D waypoint legs, anchoring, the
 run-up from rest, and the commander's feedforward lead on an onboard trajectory.
 
 Analytic derivatives are checked against central differences of the position (and of the
@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autopilot.commander import _OnboardTrajectory
-from autopilot.trajectory import (
+from autopilot.commander.commander import _OnboardTrajectory
+from autopilot.navigation.trajectory import (
     THESIS_CASES,
     THESIS_DURATION_S,
     AxisTrajectory,

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.cli_errors import ConfigError
 from autopilot.control.rate_control import RateController
-from autopilot.linear_model import AXES, LOOP_DT_S, axis_plants
-from autopilot.loop_analysis import (
+from autopilot.lib.config_error import ConfigError
+from autopilot.params.registry import default_store
+from autopilot.tools.linear_model import AXES, LOOP_DT_S, axis_plants
+from autopilot.tools.loop_analysis import (
     AxisGains,
     AxisLoop,
     analyse,
@@ -21,8 +22,7 @@ from autopilot.loop_analysis import (
     gains_from_store,
     margins,
 )
-from autopilot.params import default_store
-from autopilot.tune import (
+from autopilot.tools.tune import (
     add_arguments,
     gain_params,
     propose,

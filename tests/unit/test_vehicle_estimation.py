@@ -16,10 +16,10 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.msg.sensors import GnssFix
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.gnss_receiver import GnssReceiver
 from sim.plant import PlantState
-from sim.sensors import GnssFix
 from sim.world import DegradedArea, Wind, default_scenario
 
 HOVER_ALT_M = 10.0

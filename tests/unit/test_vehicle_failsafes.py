@@ -14,7 +14,7 @@ import math
 
 import pytest
 
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.failures import tilt_rad
 from tests.unit.inproc_gcs import Gcs
 

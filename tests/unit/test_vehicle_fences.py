@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from autopilot.flight_log import COLUMNS
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.flight_log import COLUMNS
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from tests.unit.inproc_gcs import Gcs
 
 ARM, SET_MODE = 400, 176

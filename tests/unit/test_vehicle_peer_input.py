@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 
-from autopilot.vehicle import Vehicle, VehicleConfig
+from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 
 COMMANDS = [16, 20, 21, 22, 34, 176, 178, 179, 185, 192, 193, 246, 300, 400, 410, 420,
             510, 511, 512, 520, 2000, 31000]  # fmt: skip

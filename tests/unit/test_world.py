@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.geodesy import PX4_SITL_HOME
+from autopilot.lib.geodesy import PX4_SITL_HOME
 from sim.world import (
     LOS_ATTENUATED,
     LOS_BLOCKED,

@@ -1,0 +1,459 @@
+"""Where the vehicle believes the fires are: geolocation from its own estimate, and tracks.
+
+Chain per detection: pixel (u, v) -> camera ray -> rotated to NED with the *estimated*
+heading plus the gimbal's encoder angles (the gimbal stabilises pitch and roll against the
+true horizon with its own IMU, so only the estimated yaw enters) -> intersected with flat
+ground at the estimated height above ground -> NED -> lat/lon/alt with the home origin.
+Estimator error therefore moves the reported fire: a position error moves it one for one,
+a heading error by (ground range x yaw error), a height error by (ground range / height x
+height error); see docs/thermal_camera.md.
+
+:class:`DetectionTracker` links detections of the same fire (single linkage: within a
+radius of an earlier detection of the track) into tracks, emits a :class:`NewFireEvent`
+when a track is confirmed, and keeps one :class:`DetectionRecord` per detection for detections.csv
+(:func:`save_detections_csv`). Truth fields (true position, false-alarm flag) are carried
+only into the records, never into the decisions.
+"""
+
+from __future__ import annotations
+
+import csv
+import heapq
+import math
+from collections import deque
+from collections.abc import Iterable
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+
+from autopilot.lib.geodesy import GeoOrigin
+from autopilot.msg.estimate import Estimate
+from sim.gimbal import GimbalState
+from sim.thermal_camera import (
+    CameraPose,
+    Detection,
+    ThermalCameraParams,
+    ThermalFrame,
+    camera_pose,
+    pixel_to_ground,
+)
+
+PointNE = tuple[float, float]
+
+CSV_COLUMNS = (
+    "time_s",
+    "true_n_m",
+    "true_e_m",
+    "reported_n_m",
+    "reported_e_m",
+    "reported_lat_deg",
+    "reported_lon_deg",
+    "reported_alt_m",
+    "confidence",
+    "temperature_k",
+    "false_alarm",
+    "track_id",
+)
+
+
+def estimated_camera_pose(est: Estimate, gimbal: GimbalState) -> CameraPose:
+    """The camera pose as the vehicle believes it: estimated position and heading, gimbal
+    encoder angles."""
+    return camera_pose(est.pos_ned_m, est.yaw_rad, gimbal.yaw_rad, gimbal.pitch_rad)
+
+
+def geolocate(
+    u_px: float,
+    v_px: float,
+    camera: ThermalCameraParams,
+    pose: CameraPose,
+    ground_up_m: float,
+) -> PointNE | None:
+    """Ground (n, e) of pixel (u, v) seen from ``pose`` over flat ground at ``ground_up_m``
+    (metres up from home's ground); None if the ray misses the ground or the hit lies
+    beyond the camera's max range."""
+    g = pixel_to_ground(u_px, v_px, camera, pose, ground_up_m)
+    if g is None:
+        return None
+    p = pose.pos_ned_m
+    r2 = (g[0] - p[0]) ** 2 + (g[1] - p[1]) ** 2 + (p[2] + ground_up_m) ** 2
+    return g if r2 <= camera.max_range_m**2 else None
+
+
+@dataclass(frozen=True, slots=True)
+class DetectionRecord:
+    """One row of detections.csv (fields in :data:`CSV_COLUMNS` order)."""
+
+    time_s: float
+    true_n_m: float
+    true_e_m: float
+    reported_n_m: float
+    reported_e_m: float
+    reported_lat_deg: float
+    reported_lon_deg: float
+    reported_alt_m: float
+    confidence: float
+    temperature_k: float
+    false_alarm: bool
+    track_id: int
+
+
+@dataclass(frozen=True, slots=True)
+class FireTrack:
+    """A fire as the vehicle knows it: linked detections (see :class:`DetectionTracker`)."""
+
+    track_id: int
+    count: int
+    first_seen_s: float
+    last_seen_s: float
+    n_m: float
+    """Mean reported position of all its detections: the centroid of the burning area as
+    the camera saw it, over the whole flight."""
+    e_m: float
+    last_n_m: float
+    """Position of the latest detection (a moving front is ahead of the mean)."""
+    last_e_m: float
+    lat_deg: float
+    """Where the fire is now: the mean of the detections of the last ``recent_window_s``
+    before ``last_seen_s`` (:attr:`recent_n_m`, :attr:`recent_e_m`), as lat/lon/alt."""
+    lon_deg: float
+    alt_m: float
+    max_temperature_k: float
+    max_confidence: float
+    confirmed: bool
+    recent_n_m: float = math.nan
+    """Mean of the detections of the last ``recent_window_s`` (the reported position)."""
+    recent_e_m: float = math.nan
+
+
+@dataclass(frozen=True, slots=True)
+class NewFireEvent:
+    """A track just reached the confirmation count: report it to the ground station."""
+
+    time_s: float
+    track: FireTrack
+
+
+class _Track:
+    __slots__ = (
+        "confirmed",
+        "count",
+        "e_sum",
+        "first_s",
+        "id",
+        "last_e",
+        "last_n",
+        "last_s",
+        "max_conf",
+        "max_t",
+        "merged_into",
+        "n_sum",
+        "recent",
+        "recent_e",
+        "recent_n",
+        "rows",
+    )
+
+    def __init__(self, track_id: int, t_s: float, n: float, e: float, temp: float, conf: float):
+        self.id = track_id
+        self.count = 1
+        self.confirmed = False
+        self.first_s = self.last_s = t_s
+        self.n_sum, self.e_sum = n, e
+        self.last_n, self.last_e = n, e
+        self.max_t, self.max_conf = temp, conf
+        self.recent: deque[tuple[float, float, float]] = deque(((t_s, n, e),))
+        self.recent_n, self.recent_e = n, e
+        """Sums over ``recent``."""
+        self.rows: list[int] = []
+        """Indices of its detections in ``DetectionTracker.records``."""
+        self.merged_into: _Track | None = None
+
+    def mean(self) -> PointNE:
+        return self.n_sum / self.count, self.e_sum / self.count
+
+    def recent_mean(self) -> PointNE:
+        k = len(self.recent)
+        return self.recent_n / k, self.recent_e / k
+
+    def trim(self, window_s: float) -> None:
+        """Drop recent detections older than ``window_s`` before the last one."""
+        old = self.last_s - window_s
+        q = self.recent
+        while q[0][0] < old:
+            _, n, e = q.popleft()
+            self.recent_n -= n
+            self.recent_e -= e
+
+    def absorb(self, other: _Track) -> None:
+        """Take over ``other``'s detections (it is merged away)."""
+        self.count += other.count
+        self.confirmed = self.confirmed or other.confirmed
+        self.first_s = min(self.first_s, other.first_s)
+        if other.last_s > self.last_s:
+            self.last_s, self.last_n, self.last_e = other.last_s, other.last_n, other.last_e
+        self.n_sum += other.n_sum
+        self.e_sum += other.e_sum
+        self.max_t = max(self.max_t, other.max_t)
+        self.max_conf = max(self.max_conf, other.max_conf)
+        self.recent = deque(heapq.merge(self.recent, other.recent))
+        self.recent_n = math.fsum(d[1] for d in self.recent)
+        self.recent_e = math.fsum(d[2] for d in self.recent)
+        self.rows.extend(other.rows)
+        other.merged_into = self
+        other.rows = []
+
+
+def _root(tr: _Track) -> _Track:
+    """The live track a (possibly merged-away) track now belongs to."""
+    while tr.merged_into is not None:
+        tr = tr.merged_into
+    return tr
+
+
+class DetectionTracker:
+    """Links geolocated detections into fire tracks and keeps the detection records.
+
+    Single linkage: a detection belongs to the track of any earlier detection within
+    ``merge_radius_m`` of it, so a fire wider than the radius stays one track as long as
+    its detections overlap. A detection within the radius of detections of several tracks
+    joins them into one (:meth:`_merge`); a detection near none starts a track. Earlier
+    detections are found in a spatial hash with cells of the merge radius (the 3 x 3
+    cells around the detection), so the cost per detection depends on the local density
+    of detections, not on the number of tracks or of detections so far.
+
+    A track is confirmed (and a :class:`NewFireEvent` emitted, once per track) when it
+    holds ``confirm_count`` detections: 2 by default, so that an isolated false alarm is
+    not reported as a fire. A track's reported position (``lat_deg``/``lon_deg``) is the
+    mean of its detections of the last ``recent_window_s`` before its latest one: where
+    the camera sees the fire now, not the centroid of everything that ever burned (kept
+    as ``n_m``/``e_m``).
+    """
+
+    def __init__(
+        self,
+        origin: GeoOrigin,
+        merge_radius_m: float = 15.0,
+        confirm_count: int = 2,
+        recent_window_s: float = 10.0,
+    ) -> None:
+        if not (merge_radius_m > 0.0 and confirm_count >= 1 and recent_window_s >= 0.0):
+            raise ValueError(
+                "merge_radius_m must be > 0, confirm_count >= 1 and recent_window_s >= 0"
+            )
+        self.origin = origin
+        self.merge_radius_m = merge_radius_m
+        self.confirm_count = confirm_count
+        self.recent_window_s = recent_window_s
+        self.records: list[DetectionRecord] = []
+        """One per detection; ``track_id`` is rewritten to the surviving id on a merge."""
+        self.unlocated = 0
+        """Detections whose ray missed the ground under the estimated pose."""
+        self.merges = 0
+        """Tracks merged away into an older one."""
+        self._tracks: dict[int, _Track] = {}
+        """Live tracks by id, in creation order."""
+        self._next_id = 1
+        self._cells: dict[tuple[int, int], dict[_Track, list[PointNE]]] = {}
+        """Spatial hash: cell -> track (maybe merged away: resolve with _root) -> points."""
+
+    # --- input -----------------------------------------------------------------------------
+    def process_frame(
+        self,
+        frame: ThermalFrame,
+        est: Estimate,
+        gimbal: GimbalState,
+        camera: ThermalCameraParams,
+        ground_up_m: float,
+    ) -> list[NewFireEvent]:
+        """Geolocate every detection of a frame with the estimate and track it.
+
+        ``ground_up_m`` is the ground height the vehicle assumes under the scene (its
+        terrain map at its estimated position, or 0 over flat land). Events of tracks
+        merged away later in the same frame are dropped.
+        """
+        pose = estimated_camera_pose(est, gimbal)
+        events: list[NewFireEvent] = []
+        for det in frame.detections:
+            g = geolocate(det.u_px, det.v_px, camera, pose, ground_up_m)
+            if g is None:
+                self.unlocated += 1
+                continue
+            ev = self.add(frame.time_s, det, g[0], g[1], ground_up_m)
+            if ev is not None:
+                events.append(ev)
+        return [ev for ev in events if ev.track.track_id in self._tracks]
+
+    def _linked(self, n_m: float, e_m: float, key: tuple[int, int]) -> list[_Track]:
+        """Live tracks with a detection within the merge radius of (n, e)."""
+        r2 = self.merge_radius_m**2
+        found: list[_Track] = []
+        ci, cj = key
+        for i in (ci - 1, ci, ci + 1):
+            for j in (cj - 1, cj, cj + 1):
+                cell = self._cells.get((i, j))
+                if cell is None:
+                    continue
+                for tr in list(cell):
+                    live = _root(tr)
+                    if live is not tr:  # merged away since it was stored: re-file its points
+                        pts = cell.pop(tr)
+                        if live in cell:
+                            cell[live].extend(pts)
+                        else:
+                            cell[live] = pts
+                    if live in found:
+                        continue
+                    for pn, pe in reversed(cell[live]):  # newest first: usually the nearest
+                        if (pn - n_m) ** 2 + (pe - e_m) ** 2 <= r2:
+                            found.append(live)
+                            break
+        return found
+
+    def _merge(self, linked: list[_Track]) -> _Track:
+        """Join tracks one detection links into the survivor: the oldest confirmed one if
+        any is confirmed (an id the ground station heard stays), else the oldest. Its
+        count, position sums and recent detections are the union; first seen the
+        earliest, last seen / last position the latest; max temperature and confidence
+        the maxima. Merged-away ids disappear from :attr:`tracks` and from the records."""
+        confirmed = [t for t in linked if t.confirmed]
+        keep = min(confirmed or linked, key=lambda t: t.id)
+        for tr in sorted(linked, key=lambda t: t.id):
+            if tr is keep:
+                continue
+            for row in tr.rows:
+                self.records[row] = replace(self.records[row], track_id=keep.id)
+            keep.absorb(tr)
+            del self._tracks[tr.id]
+            self.merges += 1
+        return keep
+
+    def add(
+        self, time_s: float, det: Detection, n_m: float, e_m: float, ground_up_m: float
+    ) -> NewFireEvent | None:
+        """Track one geolocated detection; returns the event if it confirms a track."""
+        key = (math.floor(n_m / self.merge_radius_m), math.floor(e_m / self.merge_radius_m))
+        linked = self._linked(n_m, e_m, key)
+        if not linked:
+            tr = _Track(self._next_id, time_s, n_m, e_m, det.temperature_k, det.confidence)
+            self._tracks[tr.id] = tr
+            self._next_id += 1
+        else:
+            tr = linked[0] if len(linked) == 1 else self._merge(linked)
+            tr.count += 1
+            tr.last_s = max(tr.last_s, time_s)
+            tr.n_sum += n_m
+            tr.e_sum += e_m
+            tr.last_n, tr.last_e = n_m, e_m
+            tr.max_t = max(tr.max_t, det.temperature_k)
+            tr.max_conf = max(tr.max_conf, det.confidence)
+            tr.recent.append((time_s, n_m, e_m))
+            tr.recent_n += n_m
+            tr.recent_e += e_m
+            tr.trim(self.recent_window_s)
+        cell = self._cells.setdefault(key, {})
+        cell.setdefault(tr, []).append((n_m, e_m))
+        tr.rows.append(len(self.records))
+        lat, lon, alt = self.origin.to_geodetic(n_m, e_m, -ground_up_m)
+        self.records.append(
+            DetectionRecord(
+                time_s,
+                det.true_n_m,
+                det.true_e_m,
+                n_m,
+                e_m,
+                lat,
+                lon,
+                alt,
+                det.confidence,
+                det.temperature_k,
+                det.false_alarm,
+                tr.id,
+            )
+        )
+        if not tr.confirmed and tr.count >= self.confirm_count:
+            tr.confirmed = True
+            return NewFireEvent(time_s, self._snapshot(tr, ground_up_m))
+        return None
+
+    # --- output ----------------------------------------------------------------------------
+    def _snapshot(self, tr: _Track, ground_up_m: float = 0.0) -> FireTrack:
+        n, e = tr.mean()
+        rn, re = tr.recent_mean()
+        lat, lon, alt = self.origin.to_geodetic(rn, re, -ground_up_m)
+        return FireTrack(
+            tr.id,
+            tr.count,
+            tr.first_s,
+            tr.last_s,
+            n,
+            e,
+            tr.last_n,
+            tr.last_e,
+            lat,
+            lon,
+            alt,
+            tr.max_t,
+            tr.max_conf,
+            tr.confirmed,
+            rn,
+            re,
+        )
+
+    @property
+    def tracks(self) -> tuple[FireTrack, ...]:
+        """The live tracks (confirmed or not), in creation order. Ids count 1, 2, ... as
+        tracks are created; a merged-away id never comes back."""
+        return tuple(self._snapshot(t) for t in self._tracks.values())
+
+    @property
+    def confirmed_tracks(self) -> tuple[FireTrack, ...]:
+        return tuple(t for t in self.tracks if t.confirmed)
+
+
+def _fmt(value: float | bool | int) -> str:
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, int):
+        return str(value)
+    return "nan" if math.isnan(value) else repr(float(value))
+
+
+def save_detections_csv(path: Path | str, records: Iterable[DetectionRecord]) -> Path:
+    """Write detections.csv: header :data:`CSV_COLUMNS`, one row per detection.
+
+    Floats at full precision ('nan' when unknown), ``false_alarm`` as 0/1, ``track_id``
+    as an integer.
+    """
+    out = Path(path)
+    names = [f.name for f in fields(DetectionRecord)]
+    with out.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for rec in records:
+            w.writerow([_fmt(getattr(rec, n)) for n in names])
+    return out
+
+
+def load_detections_csv(path: Path | str) -> list[DetectionRecord]:
+    """Read back a file written by :func:`save_detections_csv`."""
+    rows: list[DetectionRecord] = []
+    with Path(path).open(newline="", encoding="utf-8") as fh:
+        for row in csv.DictReader(fh):
+            f = [float(row[c]) for c in CSV_COLUMNS[:10]]
+            rows.append(
+                DetectionRecord(
+                    f[0],
+                    f[1],
+                    f[2],
+                    f[3],
+                    f[4],
+                    f[5],
+                    f[6],
+                    f[7],
+                    f[8],
+                    f[9],
+                    row["false_alarm"] == "1",
+                    int(row["track_id"]),
+                )
+            )
+    return rows

@@ -1,0 +1,250 @@
+"""The fire-detection payload: stabilised gimbal, thermal camera, photo triggers and the
+on-board fire track list, in one object the vehicle ticks at its outer rate.
+
+The camera sees the *true* world (the plant's pose, the fire model); the tracker places
+what it saw with the vehicle's *estimate* (autopilot/payload/fire_detection.py), so GNSS error
+shows up in where fires are reported. Everything the ground station should hear goes to
+:meth:`drain` as :class:`FireReported` and :class:`PhotoTaken` (the MAVLink camera
+component turns them into messages).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot.lib.geodesy import GeoOrigin
+from autopilot.lib.rotation import euler_from_quat
+from autopilot.msg.estimate import Estimate
+from autopilot.payload.fire_detection import DetectionRecord, DetectionTracker, FireTrack
+from sim.gimbal import Gimbal
+from sim.thermal_camera import FireField, ThermalCamera, ThermalCameraParams, camera_pose
+
+Vec3 = tuple[float, float, float]
+
+CMD_DO_DIGICAM_CONTROL = 203
+CMD_DO_MOUNT_CONTROL = 205
+CMD_DO_SET_CAM_TRIGG_DIST = 206
+CMD_DO_SET_CAM_TRIGG_INTERVAL = 214
+CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
+CMD_IMAGE_START_CAPTURE = 2000
+CMD_IMAGE_STOP_CAPTURE = 2001
+CMD_VIDEO_START_CAPTURE = 2500
+CMD_VIDEO_STOP_CAPTURE = 2501
+GIMBAL_COMMANDS = frozenset({CMD_DO_MOUNT_CONTROL, CMD_DO_GIMBAL_MANAGER_PITCHYAW})
+CAMERA_COMMANDS = frozenset({CMD_DO_DIGICAM_CONTROL, CMD_DO_SET_CAM_TRIGG_DIST,
+                             CMD_DO_SET_CAM_TRIGG_INTERVAL, CMD_IMAGE_START_CAPTURE,
+                             CMD_IMAGE_STOP_CAPTURE, CMD_VIDEO_START_CAPTURE,
+                             CMD_VIDEO_STOP_CAPTURE})  # fmt: skip
+PAYLOAD_COMMANDS = GIMBAL_COMMANDS | CAMERA_COMMANDS
+GIMBAL_STEP_US = 20_000
+MIN_DETECTION_HEIGHT_M = 10.0
+"""Frames are evaluated from this height above ground (the vehicle's own estimate): lower,
+the footprint is a few metres wide and the camera sees mostly the take-off pad, where
+repeated false alarms in the same few pixels would confirm a fire at home."""
+
+
+@dataclass(frozen=True, slots=True)
+class FireReported:
+    """A detection frame that confirmed a new fire track (or updated one)."""
+
+    time_us: int
+    track: FireTrack
+    new: bool
+    record: DetectionRecord
+
+
+@dataclass(frozen=True, slots=True)
+class PhotoTaken:
+    """One photo of a capture sequence (interval, distance or single shot)."""
+
+    time_us: int
+    index: int
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    relative_alt_m: float
+    quat_wxyz: tuple[float, float, float, float]
+    """Camera attitude in NED (yaw and gimbal pitch)."""
+
+
+PayloadReport = FireReported | PhotoTaken
+
+
+class FirePayload:
+    """Gimbal + thermal camera + tracker; ``update`` once per outer tick."""
+
+    def __init__(
+        self,
+        origin: GeoOrigin,
+        fire: FireField | None,
+        rng: np.random.Generator,
+        camera: ThermalCameraParams | None = None,
+        report_every_s: float = 5.0,
+    ) -> None:
+        self.origin = origin
+        self.fire = fire
+        self.camera_params = camera if camera is not None else ThermalCameraParams()
+        self.camera = ThermalCamera(self.camera_params, rng)
+        self.gimbal = Gimbal()
+        self.tracker = DetectionTracker(origin)
+        self.report_every_s = report_every_s
+        """A confirmed track is reported again at most this often while it is seen."""
+        self.frames = 0
+        self.photos = 0
+        self.video_recording = False
+        self._next_frame_us = 0
+        self._next_gimbal_us = 0
+        self._last_report_s: dict[int, float] = {}
+        self._photo_interval_s = 0.0
+        self._photo_distance_m = 0.0
+        self._photos_left = 0  # photos still to take; -1: until stopped; 0: not capturing
+        self._next_photo_us = 0
+        self._last_photo_ne: tuple[float, float] | None = None
+        self._out: list[PayloadReport] = []
+
+    # ---- commands -------------------------------------------------------------------------
+    def handle(self, command: int, params: tuple[float, ...], est: Estimate, now_us: int) -> bool:
+        """A camera/gimbal command or mission item; False if it is refused (bad params)."""
+        p = (tuple(params) + (math.nan,) * 7)[:7]
+        if command in GIMBAL_COMMANDS:
+            return self.gimbal.command(command, p, est.yaw_rad)
+        if command == CMD_IMAGE_START_CAPTURE:
+            interval, count = p[1], p[2]
+            self._photo_interval_s = interval if interval > 0.0 else 0.0
+            self._photos_left = int(count) if count > 0.0 else (1 if interval <= 0 else -1)
+            self._photo_distance_m = 0.0
+            self._next_photo_us = now_us
+            return True
+        if command == CMD_IMAGE_STOP_CAPTURE:
+            self._stop_photos()
+            return True
+        if command == CMD_DO_SET_CAM_TRIGG_DIST:
+            dist = p[0]
+            if not (dist >= 0.0):
+                return False
+            self._stop_photos()
+            if dist > 0.0:  # a photo now (the first position), then every dist metres
+                self._photo_distance_m = dist
+                self._last_photo_ne = None
+                self._photos_left = -1
+            return True
+        if command == CMD_DO_SET_CAM_TRIGG_INTERVAL:
+            cycle_ms = p[0]
+            if not (cycle_ms >= 0.0):
+                return False
+            self._stop_photos()
+            if cycle_ms > 0.0:
+                self._photo_interval_s = cycle_ms / 1000.0
+                self._photos_left = -1
+                self._next_photo_us = now_us
+            return True
+        if command == CMD_DO_DIGICAM_CONTROL:
+            if p[4] == 1.0:  # shoot command
+                self._photos_left = 1
+                self._photo_interval_s = 0.0
+                self._next_photo_us = now_us
+            return True
+        if command == CMD_VIDEO_START_CAPTURE:
+            self.video_recording = True
+            return True
+        if command == CMD_VIDEO_STOP_CAPTURE:
+            self.video_recording = False
+            return True
+        return False
+
+    def _stop_photos(self) -> None:
+        self._photo_interval_s = 0.0
+        self._photo_distance_m = 0.0
+        self._photos_left = 0
+
+    # ---- per tick -------------------------------------------------------------------------
+    def update(
+        self,
+        now_us: int,
+        pos_ned_m: Vec3,
+        quat_wxyz: tuple[float, float, float, float],
+        est: Estimate,
+        ground_up_m: float,
+        airborne: bool,
+    ) -> None:
+        """Step the gimbal; take a thermal frame when one is due (only in the air)."""
+        if now_us >= self._next_gimbal_us:
+            _, _, yaw = euler_from_quat(quat_wxyz)
+            self.gimbal.step(GIMBAL_STEP_US * 1e-6, yaw)
+            self._next_gimbal_us = now_us + GIMBAL_STEP_US
+        self._photo_due(now_us, est)
+        if not airborne or self.fire is None or now_us < self._next_frame_us:
+            return
+        if -est.pos_ned_m[2] - ground_up_m < MIN_DETECTION_HEIGHT_M:
+            return
+        self._next_frame_us = now_us + self.camera_params.frame_interval_us
+        _, _, yaw = euler_from_quat(quat_wxyz)
+        g = self.gimbal.state
+        pose = camera_pose(pos_ned_m, yaw, g.yaw_rad, g.pitch_rad)
+        t_s = now_us * 1e-6
+        frame = self.camera.capture(t_s, pose, ground_up_m, self.fire)
+        self.frames += 1
+        if not frame.detections:
+            return
+        n_before = len(self.tracker.records)
+        events = self.tracker.process_frame(frame, est, g, self.camera_params, ground_up_m)
+        new_ids = {ev.track.track_id for ev in events}
+        tracks = {t.track_id: t for t in self.tracker.tracks}
+        for rec in self.tracker.records[n_before:]:
+            tr = tracks.get(rec.track_id)
+            if tr is None or not tr.confirmed:
+                continue
+            new = rec.track_id in new_ids
+            last = self._last_report_s.get(rec.track_id, -math.inf)
+            if new or t_s - last >= self.report_every_s:
+                self._last_report_s[rec.track_id] = t_s
+                new_ids.discard(rec.track_id)
+                self._out.append(FireReported(now_us, tr, new, rec))
+
+    def _photo_due(self, now_us: int, est: Estimate) -> None:
+        if self._photos_left == 0:
+            return
+        take = False
+        if self._photo_distance_m > 0.0:
+            n, e, _ = est.pos_ned_m
+            last = self._last_photo_ne
+            if last is None or math.hypot(n - last[0], e - last[1]) >= self._photo_distance_m:
+                take = True
+                self._last_photo_ne = (n, e)
+        elif now_us >= self._next_photo_us:
+            take = True
+            self._next_photo_us = now_us + round(self._photo_interval_s * 1e6)
+        if not take:
+            return
+        self.photos += 1
+        n, e, d = est.pos_ned_m
+        lat, lon, alt = self.origin.to_geodetic(n, e, d)
+        g = self.gimbal.state
+        yaw = est.yaw_rad + g.yaw_rad
+        pitch = g.pitch_rad
+        cy, sy, cp, sp = (
+            math.cos(yaw / 2),
+            math.sin(yaw / 2),
+            math.cos(pitch / 2),
+            math.sin(pitch / 2),
+        )
+        q = (cy * cp, -sy * sp, cy * sp, sy * cp)  # yaw then pitch (ZY, no roll)
+        self._out.append(PhotoTaken(now_us, self.photos, lat, lon, alt, -d, q))
+        if self._photos_left > 0:
+            self._photos_left -= 1
+
+    def drain(self) -> list[PayloadReport]:
+        out, self._out = self._out, []
+        return out
+
+    @property
+    def photo_interval_s(self) -> float:
+        """Interval of a running interval capture (0: none), for CAMERA_CAPTURE_STATUS."""
+        return self._photo_interval_s if self._photos_left != 0 else 0.0
+
+    @property
+    def confirmed_tracks(self) -> tuple[FireTrack, ...]:
+        return self.tracker.confirmed_tracks

@@ -1,0 +1,306 @@
+"""``hexsitl`` command line: run the vehicle, fly the demo, print parameters, benchmark.
+
+A bad argument or config stops start-up with one line naming the field (exit code 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from autopilot.lib.config_error import ConfigError
+from autopilot.lib.geodesy import GeoOrigin
+
+__all__ = ["ConfigError", "build_parser", "main"]
+
+
+def _parse_home(text: str) -> GeoOrigin:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise ConfigError(f"--home: expected LAT,LON,ALT_M, got {text!r}")
+    try:
+        lat, lon, alt = (float(p) for p in parts)
+    except ValueError:
+        raise ConfigError(f"--home: {text!r} is not three numbers") from None
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and -500.0 <= alt <= 9000.0):
+        raise ConfigError(f"--home: {text!r} out of range (lat ±90, lon ±180, alt -500..9000 m)")
+    return GeoOrigin(lat, lon, alt)
+
+
+def _parse_speedup(text: str) -> float | None:
+    if text == "max":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise ConfigError(f"--speedup: {text!r} is neither a number nor 'max'") from None
+    if not 0.01 <= v <= 10000:
+        raise ConfigError(f"--speedup: {v:g} out of range 0.01..10000 (or 'max')")
+    return v
+
+
+def _add_run_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--home",
+        default=None,
+        help="LAT,LON,ALT_M (default: the scenario's home); the scenario's map moves with it",
+    )
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="world TOML: obstacles, GPS-degraded areas, wind, seed (default: the shipped "
+        "sim/scenarios/default.toml; fields in docs/gnss_model.md)",
+    )
+    p.add_argument("--speedup", default="1", help="1 (real time), N, or max (lockstep)")
+    p.add_argument("--instance", type=int, default=0, help="instance i: sysid 1+i, ports +i")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="run seed; every random process spawns from SeedSequence([seed, scenario seed])",
+    )
+    p.add_argument("--params", type=Path, default=None, help="parameter file (TOML or NAME VALUE)")
+    p.add_argument("--vehicle", type=Path, default=None, help="vehicle parameter TOML file")
+    p.add_argument("--mission", type=Path, default=None, help="QGC .plan to preload")
+    p.add_argument("--log-dir", type=Path, default=None, help="write flight.tlog and flight log")
+    p.add_argument("--exit-after", type=float, default=None, metavar="S", help="stop after S sim s")
+    p.add_argument("--exit-on-land", action="store_true", help="stop once landed and disarmed")
+    p.add_argument(
+        "--auto-start",
+        action="store_true",
+        help="arm and start the stored mission once arming checks pass (headless runs)",
+    )
+    p.add_argument("--api-port", type=int, default=None, help="remote port of the API link")
+    p.add_argument("--api-local-port", type=int, default=None, help="local port (0 = any)")
+    p.add_argument("--gcs-port", type=int, default=None, help="remote port of the GCS link")
+    p.add_argument("--gcs-local-port", type=int, default=None, help="local port (0 = any)")
+    p.add_argument("--no-gcs-link", action="store_true", help="open only the API link")
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The whole command line. With ``argv`` only the tool module the command names is
+    imported (the others get a help-only entry): ``hexsitl run`` must not pay for the
+    planner's and the tuner's scipy imports (~1 s)."""
+    parser = argparse.ArgumentParser(
+        prog="hexsitl", description="MAVLink SITL hexacopter for fire-detection missions"
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="start the simulated vehicle")
+    _add_run_args(run)
+    demo = sub.add_parser("demo", help="fly a short survey mission with a MAVSDK script")
+    demo.add_argument("--speedup", default="10", help="vehicle speed-up for the demo")
+    demo.add_argument("--log-dir", type=Path, default=Path("hexsitl-demo"), help="log directory")
+    params = sub.add_parser("params", help="print the parameter reference (Markdown)")
+    params.add_argument("--write", type=Path, default=None, help="also write it to this file")
+    bench = sub.add_parser("bench", help="benchmarks")
+    bench_sub = bench.add_subparsers(dest="bench_command", required=True)
+    speed = bench_sub.add_parser("speed", help="real-time factor of a 5-minute mission")
+    speed.add_argument("--runs", type=int, default=3)
+    speed.add_argument("--json", action="store_true", help="print results as JSON")
+    speed.add_argument("--no-client", action="store_true", help="only the headless case")
+    words = list(argv) if argv is not None else None
+    command = words[0] if words else None
+    bench_name = words[1] if words and len(words) > 1 and command == "bench" else None
+    for module_name, attr, help_text in BENCH_TOOLS:
+        load = words is None or bench_name == attr
+        _register(bench_sub, module_name, attr, help_text, load)
+    for module_name, attr, help_text in TOOLS:
+        _register(sub, module_name, attr, help_text, words is None or command == attr)
+    return parser
+
+
+TOOLS: tuple[tuple[str, str, str], ...] = (
+    ("autopilot.tools.plan_tool", "plan", "offline planning: routes around no-fly zones, surveys"),
+    ("autopilot.tools.report", "report", "plots, an animation and an HTML summary of a flight log"),
+    (
+        "autopilot.tools.tune",
+        "tune",
+        "propose rate/attitude gains for a target loop bandwidth from the hover linear model;"
+        " --verify flies them",
+    ),
+)
+"""Sub-commands living in their own modules: (module, name, help). Each module defines
+``add_arguments(parser)`` and ``run(args) -> int`` (raising ConfigError for bad input)."""
+BENCH_TOOLS: tuple[tuple[str, str, str], ...] = (
+    (
+        "autopilot.tools.bench_fire",
+        "fire",
+        "fly the fire survey with and without the GPS-degraded strip: time to detection,"
+        " detection error, coverage",
+    ),
+    ("autopilot.tools.plan_tool", "plan", "offline planning: routes around no-fly zones, surveys"),
+    ("autopilot.tools.report", "report", "plots, an animation and an HTML summary of a flight log"),
+    (
+        "autopilot.tools.bench_thesis",
+        "thesis",
+        "fly the thesis's chapter-4 trajectories and score them beside its figures",
+    ),
+)
+"""``hexsitl bench NAME`` benchmarks in their own modules, same contract as TOOLS."""
+
+
+def _register(
+    sub: argparse._SubParsersAction[argparse.ArgumentParser],
+    module_name: str,
+    name: str,
+    help_text: str,
+    load: bool = True,
+) -> None:
+    import importlib
+
+    p = sub.add_parser(name, help=help_text)
+    if load:
+        importlib.import_module(module_name).add_arguments(p)
+    p.set_defaults(tool_module=module_name)
+
+
+def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from autopilot.params.registry import ParamError, default_store
+    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+    from sim.vehicle_params import DEFAULT_VEHICLE, load_vehicle_params
+    from sim.world import ScenarioError, default_scenario, load_scenario
+
+    if args.scenario is None:
+        scenario = default_scenario()
+    elif not args.scenario.is_file():
+        raise ConfigError(f"--scenario: no such file {args.scenario}")
+    else:
+        try:
+            scenario = load_scenario(args.scenario)
+        except ScenarioError as exc:
+            raise ConfigError(f"--scenario: {exc}") from None
+    home = _parse_home(args.home) if args.home else scenario.home
+    if args.seed < 0:
+        raise ConfigError(f"--seed: {args.seed} must be >= 0")
+    if not 0 <= args.instance <= 200:
+        raise ConfigError(f"--instance: {args.instance} out of range 0..200")
+    store = default_store()
+    if args.params is not None:
+        if not args.params.is_file():
+            raise ConfigError(f"--params: no such file {args.params}")
+        try:
+            store.load_file(args.params)
+        except ParamError as exc:
+            raise ConfigError(f"--params: {exc}") from None
+    vp = DEFAULT_VEHICLE
+    if args.vehicle is not None:
+        if not args.vehicle.is_file():
+            raise ConfigError(f"--vehicle: no such file {args.vehicle}")
+        try:
+            vp = load_vehicle_params(args.vehicle)
+        except ValueError as exc:
+            raise ConfigError(f"--vehicle: {exc}") from None
+    cfg = VehicleConfig(
+        instance=args.instance,
+        home=home,
+        vehicle=vp,
+        seed=args.seed,
+        auto_start=args.auto_start,
+        scenario=scenario,
+        scenario_path=args.scenario,
+    )
+    vehicle = Vehicle(cfg, store)
+    if args.mission is not None:
+        from autopilot.sitl.qgc_plan import PlanError
+
+        if not args.mission.is_file():
+            raise ConfigError(f"--mission: no such file {args.mission}")
+        try:
+            vehicle.preload_plan(args.mission)
+        except PlanError as exc:
+            raise ConfigError(f"--mission: {exc}") from None
+    return vehicle
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from autopilot.sitl.runner import RunOptions, run_blocking
+
+    speed = _parse_speedup(args.speedup)
+    for name in ("api_port", "api_local_port", "gcs_port", "gcs_local_port"):
+        val = getattr(args, name)
+        if val is not None and not 0 <= val <= 65535:
+            raise ConfigError(f"--{name.replace('_', '-')}: {val} is not a UDP port")
+    if args.exit_after is not None and args.exit_after <= 0:
+        raise ConfigError(f"--exit-after: {args.exit_after:g} must be > 0")
+    vehicle = _build_vehicle(args)
+    ports = RunOptions.ports_for_instance(args.instance)
+    overrides = {
+        "api_remote_port": args.api_port,
+        "api_local_port": args.api_local_port,
+        "gcs_remote_port": args.gcs_port,
+        "gcs_local_port": args.gcs_local_port,
+    }
+    ports.update({k: v for k, v in overrides.items() if v is not None})
+    opts = RunOptions(
+        speedup=speed,
+        exit_after_s=args.exit_after,
+        exit_on_land=args.exit_on_land,
+        log_dir=args.log_dir,
+        api_remote_port=ports["api_remote_port"],
+        api_local_port=ports["api_local_port"],
+        gcs_remote_port=ports["gcs_remote_port"],
+        gcs_local_port=ports["gcs_local_port"],
+        gcs_link=not args.no_gcs_link,
+    )
+    run_blocking(vehicle, opts)
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    from autopilot.params.registry import all_param_defs, markdown_reference
+
+    text = markdown_reference(all_param_defs())
+    sys.stdout.write(text)
+    if args.write is not None:
+        args.write.write_text(text)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from autopilot.tools.demo import run_demo
+
+    return run_demo(_parse_speedup(args.speedup), args.log_dir)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    if getattr(args, "tool_module", None):
+        return _run_tool(args)
+    from autopilot.tools.bench import bench_speed
+
+    return bench_speed(runs=args.runs, as_json=args.json, with_client=not args.no_client)
+
+
+def _run_tool(args: argparse.Namespace) -> int:
+    import importlib
+
+    result: int = importlib.import_module(args.tool_module).run(args)
+    return result
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(words)
+    args = parser.parse_args(words)
+    try:
+        if args.command == "run":
+            return cmd_run(args)
+        if args.command == "params":
+            return cmd_params(args)
+        if args.command == "demo":
+            return cmd_demo(args)
+        if args.command == "bench":
+            return cmd_bench(args)
+        if getattr(args, "tool_module", None):
+            return _run_tool(args)
+    except ConfigError as exc:
+        print(f"hexsitl: error: {exc}", file=sys.stderr)
+        return 2
+    parser.error(f"unknown command {args.command}")
+    return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,276 @@
+"""The SITL runner: paces the sim clock against the wall clock and moves bytes over UDP.
+
+This is one of two places allowed to read the wall clock (the other is the transport).
+Speed-up modes: real time (1), N times real time, and ``max`` (lockstep: as fast as the
+CPU allows, yielding to the event loop every outer-loop tick so clients are still served).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from autopilot.lib.clock import US_PER_S
+from autopilot.mavlink.tlog import TlogWriter
+from autopilot.sitl.transport import LinkAddress, UdpLink
+from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
+
+API_REMOTE_BASE = 14540
+API_LOCAL_BASE = 14580
+GCS_REMOTE_PORT = 14550
+GCS_LOCAL_BASE = 18570
+MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between looks at the sockets
+LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
+LINGER_WALL_S = 0.5
+MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
+MAX_DATAGRAM_BYTES = 1200  # frames sent together share a datagram up to this size (MTU-safe)
+
+
+@dataclass(frozen=True, slots=True)
+class RunOptions:
+    """How to run: pace, end conditions, logs and the two links' addresses."""
+
+    speedup: float | None = 1.0  # None: as fast as possible (lockstep)
+    exit_after_s: float | None = None
+    exit_on_land: bool = False
+    log_dir: Path | None = None
+    host: str = "127.0.0.1"
+    api_remote_port: int = API_REMOTE_BASE
+    api_local_port: int = API_LOCAL_BASE
+    gcs_remote_port: int = GCS_REMOTE_PORT
+    gcs_local_port: int = GCS_LOCAL_BASE
+    gcs_link: bool = True
+    quiet: bool = False
+
+    @staticmethod
+    def ports_for_instance(instance: int) -> dict[str, int]:
+        """PX4 SITL's ports for instance ``instance``."""
+        return {
+            "api_remote_port": API_REMOTE_BASE + instance,
+            "api_local_port": API_LOCAL_BASE + instance,
+            "gcs_remote_port": GCS_REMOTE_PORT,
+            "gcs_local_port": GCS_LOCAL_BASE + instance,
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class RunResult:
+    sim_s: float
+    wall_s: float
+    reason: str
+    log_dir: Path | None
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+def _wall_us() -> int:
+    return time.monotonic_ns() // 1000
+
+
+def datagrams(frames: list[bytes], limit: int = MAX_DATAGRAM_BYTES) -> list[bytes]:
+    """Frames due together, packed into as few datagrams of at most ``limit`` bytes as
+    their order allows (a frame is never split). Like PX4, which fills a UDP buffer per
+    loop: every MAVLink parser reads several frames from one datagram, and each datagram
+    saves a system call (~5 us) at hundreds of times real time."""
+    if len(frames) < 2:
+        return frames
+    out: list[bytes] = []
+    cur: list[bytes] = []
+    size = 0
+    for f in frames:
+        n = len(f)
+        if cur and size + n > limit:
+            out.append(b"".join(cur))
+            cur = []
+            size = 0
+        cur.append(f)
+        size += n
+    out.append(b"".join(cur))
+    return out
+
+
+class Runner:
+    """Owns the links, the tlog and the pacing loop for one vehicle."""
+
+    def __init__(self, vehicle: Vehicle, options: RunOptions) -> None:
+        self.vehicle = vehicle
+        self.options = options
+        self.links: list[UdpLink] = []
+        self._stop_reason: str | None = None
+        self._arm_mark: tuple[int, float] | None = None  # (sim_us, wall_s) at first arming
+        self._flight: tuple[float, float] | None = None  # (sim_s, wall_s) arm -> disarm
+        self._landed_mark: tuple[int, float] | None = None
+        self._epoch_unix_us = time.time_ns() // 1000
+        self.tlog: TlogWriter | None = None
+        if options.log_dir is not None:
+            options.log_dir.mkdir(parents=True, exist_ok=True)
+            self.tlog = TlogWriter(options.log_dir / "flight.tlog")
+            vehicle.set_frame_sink(self.frame_sink)
+
+    def frame_sink(self, frame: bytes) -> None:
+        """Every MAVLink frame in and out, stamped on the sim clock from the start epoch."""
+        if self.tlog is not None:
+            self.tlog.write(self._epoch_unix_us + self.vehicle.now_us, frame)
+
+    def stop(self, reason: str) -> None:
+        self._stop_reason = reason
+
+    async def open_links(self) -> None:
+        o = self.options
+        self.links.append(
+            await UdpLink.open(LinkAddress(o.host, o.api_local_port, o.host, o.api_remote_port))
+        )
+        if o.gcs_link:
+            self.links.append(
+                await UdpLink.open(LinkAddress(o.host, o.gcs_local_port, o.host, o.gcs_remote_port))
+            )
+
+    def _service_links(self) -> None:
+        """Feed what the sockets received, then send what is due (including protocol
+        retries that run on wall time)."""
+        v = self.vehicle
+        wall = _wall_us()
+        v.set_wall_time(wall)  # peer timeouts (data link, offboard) advance even in silence
+        now = v.now_us
+        for i, link in enumerate(self.links):
+            inbox = link.inbox
+            while inbox:
+                v.receive(i, inbox.popleft(), wall)
+            ep = v.links[i]
+            wall_due = ep.next_wall_timer_us()
+            if ep.wake_us <= now or (wall_due is not None and wall_due <= wall):
+                link.send(datagrams(ep.outgoing(now, wall)))
+
+    def _mark_flight(self) -> None:
+        """Time the flight segment (first arm to the disarm after it) for benchmarks."""
+        v = self.vehicle
+        armed = v.commander.armed
+        if self._arm_mark is None:
+            if armed:
+                self._arm_mark = (v.now_us, time.monotonic())
+        elif self._flight is None and not armed:
+            sim0, wall0 = self._arm_mark
+            self._flight = ((v.now_us - sim0) / US_PER_S, time.monotonic() - wall0)
+
+    def _ended(self) -> str | None:
+        o = self.options
+        v = self.vehicle
+        self._mark_flight()
+        if self._stop_reason is not None:
+            return self._stop_reason
+        if o.exit_after_s is not None and v.now_us >= o.exit_after_s * US_PER_S:
+            return f"exit after {o.exit_after_s:g} s"
+        if o.exit_on_land and v.landed_and_disarmed:
+            # linger so that clients see the disarmed heartbeat before the link goes quiet
+            if self._landed_mark is None:
+                self._landed_mark = (v.now_us, time.monotonic())
+            sim0, wall0 = self._landed_mark
+            if v.now_us - sim0 >= LINGER_SIM_US and time.monotonic() - wall0 >= LINGER_WALL_S:
+                return "landed and disarmed"
+        else:
+            self._landed_mark = None
+        return None
+
+    async def run(self) -> RunResult:
+        await self.open_links()
+        if not self.options.quiet:
+            names = ["API", "GCS"]
+            desc = ", ".join(
+                f"{names[i]} link udp {link.address.local_host}:{link.local_port} -> "
+                f"{link.address.remote_port}"
+                for i, link in enumerate(self.links)
+            )
+            print(f"hexsitl: vehicle sysid {self.vehicle.config.sysid} ready: {desc}", flush=True)
+        v = self.vehicle
+        speed = self.options.speedup
+        wall0 = time.monotonic()
+        sim0_us = v.now_us
+        self._service_links()  # first heartbeat right away
+        reason: str | None = None
+        while reason is None:
+            if speed is None:
+                # lockstep: _send_due inlined, this loop is per tick at 100+ x real time
+                tick = v.tick
+                clock = v.clock
+                pairs = list(zip(v.links, self.links, strict=False))
+                for _ in range(MAX_MODE_TICKS_PER_YIELD):
+                    tick()
+                    now = clock.now_us
+                    for ep, link in pairs:
+                        if ep.wake_us <= now:
+                            link.send(datagrams(ep.outgoing(now, _wall_us())))
+                self._service_links()
+                await asyncio.sleep(0)
+            else:
+                target_us = sim0_us + (time.monotonic() - wall0) * speed * US_PER_S
+                n = 0
+                while v.now_us + FAST_DT_US <= target_us and n < MAX_CATCH_UP_TICKS:
+                    v.tick()
+                    self._send_due()
+                    n += 1
+                if n == MAX_CATCH_UP_TICKS:  # fell behind: re-anchor instead of bursting
+                    wall0 = time.monotonic()
+                    sim0_us = v.now_us
+                self._service_links()
+                next_wall = wall0 + (v.now_us + FAST_DT_US - sim0_us) / (speed * US_PER_S)
+                await asyncio.sleep(max(0.0, next_wall - time.monotonic()))
+            reason = self._ended()
+        self._service_links()
+        return self._finish(reason, time.monotonic() - wall0)
+
+    def _send_due(self) -> None:
+        """Send telemetry that became due in this tick, stamped with this tick's time."""
+        v = self.vehicle
+        now = v.now_us
+        for ep, link in zip(v.links, self.links, strict=False):
+            if ep.wake_us <= now:
+                link.send(datagrams(ep.outgoing(now, _wall_us())))
+
+    def _finish(self, reason: str, wall_s: float) -> RunResult:
+        for link in self.links:
+            link.close()
+        if self.tlog is not None:
+            self.tlog.close()
+        log_dir = self.options.log_dir
+        if log_dir is not None:
+            self.vehicle.save_logs(log_dir, self.options.speedup)
+        result = RunResult(self.vehicle.now_us / US_PER_S, wall_s, reason, log_dir)
+        if not self.options.quiet:
+            print(
+                f"hexsitl: stopped ({reason}) after {result.sim_s:.1f} s sim in "
+                f"{wall_s:.1f} s wall ({result.realtime_factor:.1f}x)",
+                flush=True,
+            )
+            if self._flight is not None:
+                fs, fw = self._flight
+                print(
+                    f"hexsitl: flight: {fs:.3f} s sim in {fw:.3f} s wall "
+                    f"({fs / fw if fw > 0 else float('inf'):.1f}x)",
+                    flush=True,
+                )
+        return result
+
+
+def run_blocking(vehicle: Vehicle, options: RunOptions) -> RunResult:
+    """Run until an end condition or SIGINT/SIGTERM, then write the logs."""
+    runner = Runner(vehicle, options)
+
+    async def main() -> RunResult:
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with contextlib.suppress(NotImplementedError, RuntimeError):
+                loop.add_signal_handler(sig, runner.stop, f"signal {sig.name}")
+        return await runner.run()
+
+    try:
+        return asyncio.run(main())
+    except OSError as exc:
+        print(f"hexsitl: error: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None

@@ -1,0 +1,655 @@
+"""The simulated vehicle in one object, with no I/O: plant, sensors, flight stack, links.
+
+``tick()`` advances the one sim clock by a fast step (plant + attitude/rate loop); the
+outer loop (commander, mission, position control) and the slow sensors run on dividers of
+the same clock. Bytes come in through ``receive()`` and go out through ``outgoing()``;
+the runner moves them over UDP and paces the clock (real time, N x, or as fast as the CPU
+allows). This split keeps every run reproducible: with no peer and the same seed, the same
+sequence of ticks gives the same flight log bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from functools import partial
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from autopilot.commander.commander import Commander
+from autopilot.commander.motor_failure_detector import MotorFailureDetector
+from autopilot.control.cascade import ControlCascade
+from autopilot.estimation.ekf import Ekf, EkfParams
+from autopilot.estimation.estimator import DragWindEstimator, NavEstimator
+from autopilot.lib.clock import US_PER_S, RateDivider, SimClock
+from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
+from autopilot.mavlink.camera_component import MAV_COMP_ID_CAMERA, CameraComponent
+from autopilot.mavlink.endpoint import LinkEndpoint
+from autopilot.mavlink.events import (
+    CommandRequest,
+    MissionCleared,
+    MissionSetCurrent,
+    MissionStored,
+    ParamChanged,
+    PeerHeartbeat,
+    VehicleMessage,
+)
+from autopilot.mavlink.mission_store import MissionStore
+from autopilot.msg.commander_events import (
+    ACCEPTED,
+    DENIED,
+    SEV_INFO,
+    SEV_WARNING,
+    CommandOutcome,
+    ItemReached,
+    PayloadCommand,
+    StatusText,
+)
+from autopilot.msg.estimate import Estimate
+from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MissionItem
+from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
+from autopilot.navigation.fence_check import check_mission
+from autopilot.navigation.geofence import GeofenceMonitor
+from autopilot.navigation.mission_validation import validate_item
+from autopilot.navigation.mission_validation import validate_plan as validate_plan_items
+from autopilot.navigation.zones import Zone, zones_from_fence_items, zones_from_scenario
+from autopilot.params.registry import ParamStore, default_store
+from autopilot.payload.payload import (
+    PAYLOAD_COMMANDS,
+    FirePayload,
+    FireReported,
+)
+from autopilot.sitl.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjection
+from autopilot.sitl.flight_log import FlightLog
+from autopilot.sitl.telemetry_source import VehicleTelemetry
+from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
+from sim.plant import PlantState, initial_state, stepper
+from sim.sensors import SensorParams, SensorSuite
+from sim.vehicle_params import DEFAULT_VEHICLE, VehicleParams
+from sim.wind import WindModel, scenario_wind_params
+from sim.world import Scenario, World, default_scenario
+
+if TYPE_CHECKING:
+    from sim.fire import FireModel
+
+FAST_RATE_HZ = 250
+OUTER_RATE_HZ = 50
+SLOW_SENSOR_RATE_HZ = 50
+EKF_AUX_RATE_HZ = 10
+"""Baro and mag samples go to the EKF at 5 Hz each, interleaved on a 10 Hz divider (each
+fusion costs ~40-60 us of numpy; the 50 Hz samples still feed HIGHRES_IMU and
+SCALED_PRESSURE). Height and heading change slowly; GNSS corrects both as well."""
+WIND_EST_RATE_HZ = 10
+GNSS_RECEIVER = GnssReceiverParams()
+"""The vehicle's receiver: 10 Hz with 100 ms latency; each fix costs ~100 us in the
+receiver and ~140 us in the EKF (5 Hz would halve both, as PX4's Gazebo GPS plugin)."""
+FIRE_LOG_PERIOD_S = 10.0
+"""fire.npz keeps the fire's state every this many seconds (the report's perimeters)."""
+FAST_DT_US = US_PER_S // FAST_RATE_HZ
+_FAST_DT_S = FAST_DT_US / US_PER_S
+
+MAV_COMP_ID_AUTOPILOT1 = 1
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_NAV_LAND = 21
+MAV_TYPE_GCS = 6
+SEV_CRITICAL = 2
+BATTERY_REPORT_HZ = 5
+NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+class _MissionRefused(Exception):
+    def __init__(self, result: int, text: str) -> None:
+        super().__init__(text)
+        self.result = result
+        self.text = text
+
+
+def _fire_model(scenario: Scenario, seed: np.random.SeedSequence) -> FireModel | None:
+    """The scenario's fire (arrival times computed once, ~0.3 s per km^2), or None."""
+    if scenario.fire is None:
+        return None
+    from sim.fire import FireModel  # here: it pulls in scipy.sparse (~0.3 s of start-up)
+
+    return FireModel(scenario.fire, scenario, np.random.default_rng(seed))
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleConfig:
+    """Everything that fixes a run: identity, home, airframe, seed, preloaded plans."""
+
+    instance: int = 0
+    home: GeoOrigin = PX4_SITL_HOME
+    vehicle: VehicleParams = DEFAULT_VEHICLE
+    sensors: SensorParams = field(default_factory=SensorParams)
+    seed: int = 0
+    links: int = 2
+    auto_start: bool = False  # arm and start the stored mission once arming checks pass
+    scenario: Scenario = field(default_factory=default_scenario)
+    """The world (obstacles, GPS-degraded areas, wind, seed). Its map is laid about
+    ``home``: a scenario whose home differs is moved there (see :meth:`run_scenario`)."""
+    gnss: GnssReceiverParams = GNSS_RECEIVER
+    scenario_path: Path | None = None
+    """The file ``scenario`` was read from (None: the shipped default or built in code);
+    written to the log's run.json so that the flight report draws the same map."""
+
+    @property
+    def run_scenario(self) -> Scenario:
+        """The scenario with ``home`` as its origin (obstacles keep their NED offsets)."""
+        sc = self.scenario
+        return sc if sc.home == self.home else replace(sc, home=self.home)
+
+    @property
+    def seed_sequence(self) -> np.random.SeedSequence:
+        """Every generator of the run spawns from SeedSequence([seed, scenario seed]):
+        the same pair gives the same flight, changing either changes every process."""
+        return np.random.SeedSequence([self.seed, self.scenario.seed])
+
+    @property
+    def sysid(self) -> int:
+        return 1 + self.instance
+
+
+class Vehicle:
+    """Plant + flight stack + MAVLink endpoints, advanced one fast tick at a time."""
+
+    def __init__(
+        self,
+        config: VehicleConfig,
+        params: ParamStore | None = None,
+        frame_sink: Callable[[bytes], None] | None = None,
+    ) -> None:
+        self.config = config
+        self.params = params if params is not None else default_store()
+        self.params.set("MAV_SYS_ID", config.sysid)
+        self.clock = SimClock()
+        sensor_seed, gnss_seed, wind_seed, fire_seed, camera_seed = config.seed_sequence.spawn(5)
+        self.sensors = SensorSuite(config.sensors, config.home, np.random.default_rng(sensor_seed))
+        scenario = config.run_scenario
+        self.world = World(scenario)
+        self.gnss_receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
+        self.plant: PlantState = initial_state(config.vehicle)
+        self.duty: tuple[float, ...] = NO_DUTY
+        self.failed_motor_mask = 0
+        sw = scenario.wind
+        wind_rng = np.random.default_rng(wind_seed)
+        wp = scenario_wind_params(
+            sw.speed_m_s, sw.from_deg, sw.w20_m_s, sw.gust_m_s, sw.gust_interval_s, wind_rng
+        )
+        self.wind_model = WindModel(wp, wind_rng)
+        self._wind_varies = wp.turbulence_w20_m_s > 0.0 or bool(wp.gusts)
+        self.wind_ned_m_s = wp.mean_ned_m_s
+        """The air's velocity at the vehicle (truth, fed to the plant's drag)."""
+        self.estimator = NavEstimator(
+            Ekf(EkfParams.from_params(self.params.get), config.home, self.plant.pos_ned_m),
+            use_truth=self.params.get_int("SYS_EST_TRUTH") == 1,
+        )
+        vp = config.vehicle
+        self.wind_estimator = DragWindEstimator(vp.drag_lin_n_s_m / vp.mass_kg)
+        self.commander = Commander(self.params, config.home)
+        self.cascade = ControlCascade(self.params, config.vehicle)
+        self.failures = FailureInjection(self.params, config.seed)
+        self.motor_fd = MotorFailureDetector(self.cascade.geometry, self.params)
+        self.missions = MissionStore()
+        self.geofence = GeofenceMonitor(self.params)
+        self.scenario_zones: tuple[Zone, ...] = zones_from_scenario(scenario)
+        self.geofence.set_zones(self.scenario_zones)
+        self.uploaded_mission: tuple[MissionItem, ...] = ()
+        self._plan_cache: tuple[object, tuple[Zone, ...], tuple[MissionItem, ...] | None] | None = (
+            None
+        )
+        """The mission as the ground station sent it (the executor may fly it rerouted)."""
+        self.payload = FirePayload(
+            config.home, _fire_model(scenario, fire_seed), np.random.default_rng(camera_seed)
+        )
+        self.commander.attach_fire_payload(self.payload.tracker, self.payload.gimbal)
+        self.telemetry = VehicleTelemetry(self)
+        self.links = [
+            LinkEndpoint(
+                config.sysid,
+                MAV_COMP_ID_AUTOPILOT1,
+                self.params,
+                self.missions,
+                self.telemetry,
+                validate_item,
+                self.validate_plan,
+                frame_sink=frame_sink,
+            )
+            for _ in range(config.links)
+        ]
+        self.camera = CameraComponent(
+            config.sysid, len(self.links), self._camera_command, self._camera_capture_state,
+            lambda i, frame: self.links[i].send_frame(frame), config.home.alt_m,
+            self.payload.camera_params,
+        )  # fmt: skip
+        """The thermal camera as MAVLink component 100 (camera protocol, detections)."""
+        for i, link in enumerate(self.links):
+            link.set_component_handler(MAV_COMP_ID_CAMERA, partial(self.camera.receive, i))
+            link.add_heartbeat_follower(partial(self.camera.heartbeat_frame, i))
+        self._outer = RateDivider(OUTER_RATE_HZ)
+        self._slow = RateDivider(SLOW_SENSOR_RATE_HZ)
+        self._aux = RateDivider(EKF_AUX_RATE_HZ)
+        self._aux_odd = False
+        self._wind_div = RateDivider(WIND_EST_RATE_HZ)
+        self._battery_div = RateDivider(BATTERY_REPORT_HZ)
+        self.imu: ImuSample = self.sensors.imu(self.plant, 0)
+        self.baro: BaroSample = self.sensors.baro(self.plant, 0)
+        self.mag: MagSample = self.sensors.mag(self.plant, 0)
+        self.gnss: GnssFix | None = None
+        self._step = stepper(config.vehicle)
+        self.estimator.advance(
+            0, self.imu, self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz
+        )
+        self.estimator.on_baro(self.baro)
+        self.estimator.on_mag(self.mag)
+        self.setpoint = self.commander.update(self.estimate, 0, 0.0)
+        self.log = FlightLog()
+        self.ever_airborne = False
+        self._auto_start_pending = config.auto_start
+        self.params.on_change(self._on_param_change)
+
+    # ----------------------------------------------------------------- time
+    @property
+    def now_us(self) -> int:
+        return self.clock.now_us
+
+    @property
+    def estimate(self) -> Estimate:
+        """The estimate of the last outer-loop tick (at most 1 / OUTER_RATE_HZ old)."""
+        return self.estimator.latest()
+
+    def tick(self) -> None:
+        """Advance one fast step: plant, IMU, estimate, (outer loop when due), inner loop.
+
+        This runs 250 times per simulated second, so it is written for speed: the plant
+        stepper has the vehicle constants bound (C when built), the EKF only accumulates
+        the IMU sample (predicting every EKF2_PREDICT_US), the full Estimate is built only
+        at the outer rate, and the inner loop gets the EKF's attitude and rates through
+        ``NavEstimator.inner``."""
+        now = self.clock.advance(FAST_DT_US)
+        s = self.plant
+        if self._wind_varies:
+            self.wind_ned_m_s = self.wind_model.sample(s.pos_ned_m, s.vel_ned_m_s, now, _FAST_DT_S)
+        s = self._step(s, self.duty, _FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, 0.0)
+        self.plant = s
+        sensors = self.sensors
+        imu = sensors.imu(s, now)
+        self.imu = imu
+        estimator = self.estimator
+        estimator.advance(now, imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
+        fix = self.gnss_receiver.gnss(s, now)
+        if fix is not None:
+            self.gnss = fix
+            estimator.on_gnss(fix, s.pos_ned_m)
+        if self._slow.due(now):
+            self.baro = sensors.baro(s, now)
+            self.mag = sensors.mag(s, now)
+            if self._aux.due(now):
+                self._aux_odd = not self._aux_odd
+                if self._aux_odd:
+                    estimator.on_baro(self.baro)
+                else:
+                    estimator.on_mag(self.mag)
+        cascade = self.cascade
+        if self._outer.due(now):
+            self._outer_loop(estimator.current(), now)
+        if self.failures.active:  # ESC telemetry -> detector -> allocation (issue 3)
+            cascade.failed_motor_mask = self.motor_fd.update(
+                now, s.rotor_rad_s, self.duty, s.battery_voltage_v, self.commander.armed
+            )
+        duty = cascade.update_inner(
+            estimator.inner(s.quat_wxyz, imu.gyro_rad_s), s.battery_voltage_v, _FAST_DT_S
+        )
+        # a disarm (or kill) between outer ticks stops the motors at once
+        self.duty = duty if self.commander.armed else NO_DUTY
+
+    def _outer_loop(self, est: Estimate, now: int) -> None:
+        was_armed = self.commander.armed
+        was_mode = self.commander.custom_mode
+        airborne = self.commander.armed and not self.commander.landed
+        breach = self.geofence.update(
+            est.pos_ned_m, est.vel_ned_m_s, now, self.commander.home_ned_m, airborne
+        )
+        if breach is not None:
+            self.commander.on_geofence_breach(breach, est, now)
+        self.setpoint = self.commander.update(est, now, self.cascade.thrust_target)
+        if self.commander.armed and not was_armed:
+            self.cascade.reset()
+        self.cascade.armed = self.commander.armed
+        if self.commander.armed != was_armed or self.commander.custom_mode != was_mode:
+            self._announce_state(now)  # a failsafe's mode change reaches clients at once
+        self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
+        if self._wind_div.due(now):
+            self.wind_estimator.update(
+                est, self.commander.armed and not self.plant.on_ground, 1.0 / WIND_EST_RATE_HZ
+            )
+        if self._battery_div.due(now):
+            self.commander.on_battery(
+                self.telemetry.battery_remaining_frac(), self.plant.battery_voltage_v, now
+            )
+        if self.motor_fd.land_requested:  # PX4 COM_ACT_FAIL_ACT = land
+            self.motor_fd.acknowledge()
+            self._command_self(MAV_CMD_NAV_LAND, (math.nan,) * 7, est, now)
+            self.broadcast_statustext(SEV_CRITICAL, "Failsafe: motor failure, landing")
+        s = self.plant
+        self.payload.update(
+            now, s.pos_ned_m, s.quat_wxyz, est, self.world.terrain_height_m(*est.pos_ned_m[:2]),
+            airborne and not s.on_ground,
+        )  # fmt: skip
+        self._flush_payload()
+        if not s.on_ground:
+            self.ever_airborne = True
+        if self._auto_start_pending:
+            self._try_auto_start(est, now)
+        self._flush_commander_outbox()
+        self.log.append(now, self)
+
+    def _announce_state(self, now: int) -> None:
+        """Arming state or mode changed: tell every client at once, not at the next 1 Hz beat."""
+        for build in (self.telemetry.heartbeat, self.telemetry.extended_sys_state):
+            msg = build(now)
+            for link in self.links:
+                link.send(msg)
+
+    def _try_auto_start(self, est: Estimate, now: int) -> None:
+        """Headless runs: arm and switch to AUTO.MISSION as a ground station would."""
+        if self.commander.arming_refusal(est, now) is not None:
+            return
+        self._auto_start_pending = False
+        nan = math.nan
+        self._command_self(
+            MAV_CMD_COMPONENT_ARM_DISARM, (1.0, 0.0, nan, nan, nan, nan, nan), est, now
+        )
+        self._command_self(MAV_CMD_DO_SET_MODE, (1.0, 4.0, 4.0, nan, nan, nan, nan), est, now)
+        self._flush_commander_outbox()
+
+    def _command_self(self, cmd: int, params: tuple[float, ...], est: Estimate, now: int) -> None:
+        """A command the vehicle gives itself (auto-start, motor-failure landing)."""
+        p7 = (tuple(params) + (math.nan,) * 7)[:7]
+        req = CommandRequest(cmd, p7, False, 0, self.config.sysid, MAV_COMP_ID_AUTOPILOT1, 0)  # type: ignore[arg-type]
+        out = self.commander.handle_command(req, est, now)
+        if out.text:
+            self.broadcast_statustext(out.severity, out.text)
+
+    def run_for(self, seconds: float) -> None:
+        """Advance ``seconds`` of sim time (headless helper for tests and benchmarks)."""
+        end = self.clock.now_us + round(seconds * US_PER_S)
+        while self.clock.now_us < end:
+            self.tick()
+
+    # -------------------------------------------------------------- MAVLink
+    def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
+        """Route every raw frame in and out of every link to ``sink`` (the .tlog)."""
+        for link in self.links:
+            link.set_frame_sink(sink)
+
+    def set_wall_time(self, wall_us: int) -> None:
+        """The runner's wall clock, for timeouts that wait on a peer (see Commander)."""
+        self.commander.set_peer_time(wall_us)
+
+    def receive(self, link_index: int, data: bytes, wall_us: int) -> None:
+        """Feed one datagram from a link and act on what it asked for."""
+        self.commander.set_peer_time(wall_us)
+        link = self.links[link_index]
+        for ev in link.receive(data, self.clock.now_us, wall_us):
+            if isinstance(ev, PeerHeartbeat):
+                if ev.type == MAV_TYPE_GCS:
+                    self.commander.on_gcs_heartbeat(wall_us)
+                continue
+            self._handle_event(link, ev)
+
+    def _handle_event(self, link: LinkEndpoint, ev: object) -> None:
+        now = self.clock.now_us
+        if isinstance(ev, CommandRequest):
+            was_armed = self.commander.armed
+            was_mode = self.commander.custom_mode
+            if ev.command == MAV_CMD_INJECT_FAILURE:
+                out = self.failures.handle(ev, self)
+            elif ev.command in PAYLOAD_COMMANDS:
+                ok = self.payload.handle(ev.command, ev.params, self.estimate, now)
+                out = CommandOutcome(ACCEPTED if ok else DENIED)
+            else:
+                out = self.commander.handle_command(ev, self.estimate, now)
+            link.ack_command(ev, out.result)
+            if self.commander.armed != was_armed:
+                self.cascade.armed = self.commander.armed
+            if self.commander.armed != was_armed or self.commander.custom_mode != was_mode:
+                self._announce_state(now)
+            if out.text:
+                self.broadcast_statustext(out.severity, out.text)
+            self._flush_commander_outbox()
+        elif isinstance(ev, VehicleMessage):
+            self.commander.on_vehicle_message(ev.msg, self.estimate, now)
+        elif isinstance(ev, MissionStored):
+            if ev.mission_type == MISSION_TYPE_MISSION:
+                self._store_mission(ev.items)
+            elif ev.mission_type == MISSION_TYPE_FENCE:
+                self._refresh_zones()
+        elif isinstance(ev, MissionCleared):
+            if ev.mission_type == MISSION_TYPE_MISSION:
+                self.uploaded_mission = ()
+                self.commander.on_mission_cleared()
+            elif ev.mission_type == MISSION_TYPE_FENCE:
+                self._refresh_zones()
+        elif isinstance(ev, MissionSetCurrent):
+            self.commander.on_mission_set_current(ev.seq)
+        elif isinstance(ev, ParamChanged):
+            pass  # components subscribed through ParamStore.on_change
+
+    def _on_param_change(self, name: str, value: float) -> None:
+        if name == "SYS_EST_TRUTH":
+            self.estimator.use_truth = round(value) == 1
+
+    def outgoing(self, link_index: int, wall_us: int) -> list[bytes]:
+        return self.links[link_index].outgoing(self.clock.now_us, wall_us)
+
+    def broadcast_statustext(self, severity: int, text: str) -> None:
+        for link in self.links:
+            link.statustext(severity, text)
+
+    def _flush_commander_outbox(self) -> None:
+        for item in self.commander.drain_outbox():
+            if isinstance(item, StatusText):
+                self.broadcast_statustext(item.severity, item.text)
+            elif isinstance(item, ItemReached):
+                msg = self.telemetry.mission_item_reached(item.seq)
+                for link in self.links:
+                    link.send(msg)
+            elif isinstance(item, PayloadCommand) and not self.payload.handle(
+                item.command, item.params, self.estimate, self.now_us
+            ):
+                self.broadcast_statustext(
+                    SEV_WARNING, f"Mission: item {item.seq} payload command refused"
+                )
+
+    # ---------------------------------------------------------------- plans
+    def preload_plan(self, path: Path) -> None:
+        """Store a QGC .plan as if a ground station had uploaded it (bad items refused)."""
+        from autopilot.sitl.qgc_plan import PlanError, load_plan
+
+        plans = load_plan(path)
+        for items in plans.values():
+            for it in items:
+                res = validate_item(it)
+                if res != 0:
+                    raise PlanError(f"{path}: item {it.seq} (command {it.command}) refused: {res}")
+        for mtype in sorted(plans, key=lambda t: t != MISSION_TYPE_FENCE):  # fence first
+            items = plans[mtype]
+            if not items:
+                continue
+            res, text = self.validate_plan(mtype, items)
+            if res != 0:
+                raise PlanError(f"{path}: {text}")
+            self.missions.replace(mtype, items)
+            if mtype == MISSION_TYPE_MISSION:
+                self._store_mission(items)
+            elif mtype == MISSION_TYPE_FENCE:
+                self._refresh_zones()
+
+    # ------------------------------------------------------- fences and plans
+    @property
+    def zones(self) -> tuple[Zone, ...]:
+        """Every fence the vehicle enforces: the scenario's no-fly zones and the uploaded
+        fence (MAVLink fence protocol or a .plan's geoFence)."""
+        return self.geofence.zones
+
+    def validate_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
+        """The upload's final check: item rules, then every flown leg against the fences.
+
+        A mission crossing a zone is refused with MAV_MISSION_DENIED naming the item and
+        the zone, unless PLN_REROUTE = 1 and the planner finds a detour for every blocked
+        leg (then it is accepted and flown rerouted, see :meth:`_store_mission`)."""
+        res, text = validate_plan_items(mission_type, items)
+        if res != 0 or mission_type != MISSION_TYPE_MISSION or not items:
+            return res, text
+        try:
+            self._plan_for(items, self.zones, remember=True)
+        except _MissionRefused as exc:
+            return exc.result, exc.text
+        return 0, ""
+
+    def _plan_for(
+        self, items: tuple[MissionItem, ...], zones: tuple[Zone, ...], remember: bool = False
+    ) -> tuple[MissionItem, ...] | None:
+        """None when the mission is clear of the zones, else its rerouted form; raises
+        _MissionRefused when it is blocked and may not or cannot be rerouted.
+
+        An upload asks twice in a row, the final check (``remember``) and then storing it:
+        the check's answer serves the very next call if it has the same items, zones and
+        home (nothing else changes in between), so the fence check and the planner run once.
+        """
+        h = self.commander.home_ned_m
+        cached, self._plan_cache = self._plan_cache, None
+        if cached is not None and cached[1] is zones and cached[0] == (items, h):
+            return cached[2]
+        routed = self._plan_for_uncached(items, zones, h)
+        if remember:
+            self._plan_cache = ((items, h), zones, routed)
+        return routed
+
+    def _plan_for_uncached(
+        self,
+        items: tuple[MissionItem, ...],
+        zones: tuple[Zone, ...],
+        h: tuple[float, float, float],
+    ) -> tuple[MissionItem, ...] | None:
+        fc = check_mission(items, zones, self.config.home, (h[0], h[1]), self.params, h[2])
+        if fc.accepted:
+            return None
+        reroutable = all(b.kind == "leg" for b in fc.blocked_legs)
+        if self.params.get_int("PLN_REROUTE") != 1 or not reroutable:
+            raise _MissionRefused(fc.result, fc.text)
+        from autopilot.navigation.planner import NoRouteError, reroute_mission, route_margin_m
+
+        eph = self.estimate.eph_m if math.isfinite(self.estimate.eph_m) else 0.0
+        margin = route_margin_m(eph, self.params.get("PLN_MARGIN_M"), self.params.get("PLN_EPH_K"))
+        try:
+            routed = reroute_mission(
+                items, zones, self.config.home, margin_m=margin, launch_ne=(h[0], h[1])
+            )
+        except NoRouteError as exc:
+            raise _MissionRefused(fc.result, f"{fc.text}; no detour: {exc}") from None
+        again = check_mission(routed, zones, self.config.home, (h[0], h[1]), self.params, h[2])
+        if not again.accepted:
+            raise _MissionRefused(fc.result, f"{fc.text}; detour blocked: {again.text}")
+        return routed
+
+    def _store_mission(self, items: tuple[MissionItem, ...], keep_progress: bool = False) -> None:
+        """Hand an accepted mission to the commander, rerouted when a leg is blocked."""
+        self.uploaded_mission = items
+        try:
+            routed = self._plan_for(items, self.zones) if items else None
+        except _MissionRefused as exc:  # a fence that came later blocks it: keep, warn
+            self.broadcast_statustext(SEV_WARNING, exc.text)
+            routed = None
+        shown = self.commander.mission_seq_current
+        if routed is None:
+            self.commander.on_mission_stored(items)
+        else:
+            added = len(routed) - len(items)
+            self.commander.on_mission_stored(routed, items)
+            self.broadcast_statustext(
+                SEV_INFO, f"Mission: {added} detour waypoints around no-fly zones"
+            )
+        if keep_progress and 0 <= shown < len(items):
+            self.commander.on_mission_set_current(shown)
+
+    def _refresh_zones(self) -> None:
+        """A fence was stored or cleared: enforce it, and reroute the mission if needed."""
+        fence = zones_from_fence_items(self.missions.get(MISSION_TYPE_FENCE), self.config.home)
+        self.geofence.set_zones(self.scenario_zones + fence)
+        if self.uploaded_mission:
+            self._store_mission(self.uploaded_mission, keep_progress=True)
+
+    def _flush_payload(self) -> None:
+        """Payload reports -> CAMERA_IMAGE_CAPTURED from the camera component (and a
+        STATUSTEXT for each new fire); the camera's heartbeat when due."""
+        now = self.now_us
+        for rep in self.payload.drain():
+            if isinstance(rep, FireReported) and rep.new:
+                t = rep.track
+                self.broadcast_statustext(
+                    SEV_WARNING,
+                    f"Fire {t.track_id} at {t.lat_deg:.6f}, {t.lon_deg:.6f} "
+                    f"({t.max_confidence:.0%})",
+                )
+            g = self.payload.gimbal.state
+            self.camera.report(rep, now, self.estimate.yaw_rad + g.yaw_rad, g.pitch_rad)
+
+    def _camera_command(self, command: int, params: tuple[float, ...]) -> bool:
+        """A camera command addressed to component 100: the payload acts on it."""
+        return self.payload.handle(command, params, self.estimate, self.now_us)
+
+    def _camera_capture_state(self) -> tuple[float, bool]:
+        """(photo interval s, video recording) for CAMERA_CAPTURE_STATUS."""
+        p = self.payload
+        return p.photo_interval_s, p.video_recording
+
+    def save_logs(self, log_dir: Path, speedup: float | None = None) -> None:
+        """Write the flight log and run.json (what the flight report needs) into log_dir."""
+        import json
+
+        log_dir.mkdir(parents=True, exist_ok=True)
+        self.log.save(log_dir)
+        cfg = self.config
+        home = cfg.home
+        path = cfg.scenario_path
+        meta = {
+            "scenario_path": str(path.resolve()) if path is not None else None,
+            "scenario_name": cfg.scenario.name,
+            "home": [home.lat_deg, home.lon_deg, home.alt_m],
+            "seed": cfg.seed,
+            "speedup": speedup,
+            "sim_time_s": self.now_us / US_PER_S,
+        }
+        (log_dir / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
+        from autopilot.payload.fire_detection import save_detections_csv
+
+        save_detections_csv(log_dir / "detections.csv", self.payload.tracker.records)
+        fire = self.payload.fire
+        from sim.fire import FireModel, save_fire_npz
+
+        if isinstance(fire, FireModel):
+            end_s = self.now_us / US_PER_S
+            times = np.arange(0.0, end_s + 1e-9, FIRE_LOG_PERIOD_S)
+            save_fire_npz(log_dir / "fire.npz", fire, times)
+        with (log_dir / "geofence.csv").open("w") as f:
+            f.write("time_s,zone,reason,kind,n_m,e_m,d_m\n")
+            for b in self.geofence.breach_log:
+                n, e, d = b.pos_ned_m
+                f.write(f"{b.time_us / US_PER_S:.3f},{b.zone},{b.reason},{b.kind},"
+                        f"{n:.2f},{e:.2f},{d:.2f}\n")  # fmt: skip
+
+    @property
+    def landed_and_disarmed(self) -> bool:
+        return self.ever_airborne and not self.commander.armed and self.plant.on_ground
+
+    def truth_altitude_m(self) -> float:
+        return -self.plant.pos_ned_m[2]
+
+    def horizontal_distance_from_home_m(self) -> float:
+        n, e, _ = self.plant.pos_ned_m
+        return math.hypot(n, e)
