@@ -26,6 +26,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from functools import partial
 
+from autopilot.lib.accelerators import unavailable
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
 from sim.battery import OCV_SHAPE, open_circuit_voltage_v
 from sim.ground import resting_quat, thrust_lifts_off, touchdown_rates_rad_s
@@ -180,12 +181,14 @@ with the vehicle parameters bound (see :func:`stepper`)."""
 
 try:
     from sim import _fastplant  # type: ignore[attr-defined]
-except ImportError:  # no compiler at install time: the Python code below does the work
+except ImportError as exc:  # no compiler at install time: the Python code below does the work
     _fastplant = None
+    unavailable("sim._fastplant", f"not built: {exc}")
 else:
     _fastplant.bind(PlantState)
     if len(_Constants(VehicleParams()).packed) != _fastplant.N_CONSTS * 8:
         _fastplant = None  # a stale build of the accelerator: never trust its layout
+        unavailable("sim._fastplant", "constants layout differs from the Python")
 
 ACCELERATED: bool = _fastplant is not None
 """True when ``step`` runs the C accelerator (sim/_fastplant.c), a transcription of

@@ -23,6 +23,7 @@ from autopilot.control.mixer import Duties6, Mixer, MixerGeometry
 from autopilot.control.position_control import PositionController
 from autopilot.control.rate_control import RateController
 from autopilot.estimation.estimator import inner_view
+from autopilot.lib.accelerators import unavailable
 from autopilot.msg.estimate import Estimate
 from autopilot.msg.setpoint import ControlMode, Setpoint
 from autopilot.params.registry import ParamStore
@@ -37,13 +38,15 @@ _OWN_PARAM_NAMES = frozenset(p.name for p in GAIN_PARAMS)
 
 try:
     from autopilot.control import _fastinner  # type: ignore[attr-defined]
-except ImportError:  # no compiler at install time: the Python controllers do the work
+except ImportError as exc:  # no compiler at install time: the Python controllers do the work
     _fastinner = None
+    unavailable("autopilot.control._fastinner", f"not built: {exc}")
 else:
     try:
         _fastinner.bind(AttitudeController, RateController, Mixer)
-    except (TypeError, AttributeError):
+    except (TypeError, AttributeError) as exc:
         _fastinner = None  # a stale build: the controllers' slots are no longer its layout
+        unavailable("autopilot.control._fastinner", f"layout probe failed: {exc}")
 
 
 class ControlCascade:

@@ -21,6 +21,8 @@ from typing import Protocol
 
 import numpy as np
 
+from autopilot.lib.accelerators import unavailable
+
 N = 16
 
 
@@ -102,13 +104,15 @@ class NumpyKernels:
 
 
 def compiled_kernels() -> Kernels | None:
-    """The C kernels when the extension is built, else None."""
+    """The C kernels when the extension is built, else None (an error when required)."""
     try:
         from autopilot.estimation import _ekfkernels  # type: ignore[attr-defined]
-    except ImportError:
+    except ImportError as exc:
+        unavailable("autopilot.estimation._ekfkernels", f"not built: {exc}")
         return None
-    if _ekfkernels.N != N:
-        return None  # a stale build: never trust its layout
+    if _ekfkernels.N != N:  # a stale build: never trust its layout
+        unavailable("autopilot.estimation._ekfkernels", f"state size {_ekfkernels.N} != {N}")
+        return None
     return _ekfkernels
 
 
