@@ -2,9 +2,14 @@
 
 Upload: MISSION_COUNT -> we request each seq with MISSION_REQUEST_INT and re-request on our
 own wall-time timer (MAVSDK resends nothing once items flow) -> MISSION_ACK ACCEPTED after
-the last item only; the shared :class:`MissionStore` is replaced on that final ACK, so a
-failed upload leaves the old plan. Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> we
-answer each request -> the client ACKs. Retries run on wall time (a peer's round trip does
+the last item only. As PX4's mission manager, we speak the form the peer speaks: a peer
+that sent MISSION_REQUEST or MISSION_ITEM (DroneKit, old ground stations) is asked with
+legacy MISSION_REQUEST; while a peer's form is unknown, an unanswered request is retried in
+the other form, and a MISSION_ACK UNSUPPORTED to a legacy request (MAVSDK's answer) switches
+back to MISSION_REQUEST_INT instead of ending the upload. The shared :class:`MissionStore`
+is replaced on that final ACK, so a failed upload leaves the old plan. Download:
+MISSION_REQUEST_LIST -> MISSION_COUNT -> we answer each request (in its form) -> the client
+ACKs. Retries run on wall time (a peer's round trip does
 not speed up with the simulation).
 """
 
@@ -131,6 +136,8 @@ class _Upload:
     items: list[MissionItem]
     last_request_us: int
     last_progress_us: int
+    legacy: bool = False
+    """Requests go out as legacy MISSION_REQUEST (else MISSION_REQUEST_INT)."""
 
 
 @dataclass(slots=True)
@@ -185,7 +192,10 @@ class MissionTransfer:
         self._up: _Upload | None = None
         self._down: _Download | None = None
         self._done: _Done | None = None
+        self._peer_int: dict[tuple[int, int], bool] = {}
+        """What each peer was last heard to speak: True MISSION_*_INT, False legacy."""
         self.requests_resent = 0
+        self.legacy_fallbacks = 0
         self.uploads_ok = 0
         self.uploads_failed = 0
         self.ignored = 0
@@ -206,8 +216,10 @@ class MissionTransfer:
         if t == "MISSION_COUNT":
             return self._on_count(msg, peer, wall_us)
         if t == "MISSION_ITEM_INT":
+            self._heard_form(peer, is_int=True)
             return self._on_item(item_from_int(msg), peer, wall_us)
         if t == "MISSION_ITEM":
+            self._heard_form(peer, is_int=False)
             item = item_from_legacy(msg)
             if isinstance(item, int):
                 return self._fail_upload_item(msg.seq, msg.mission_type, item, peer)
@@ -215,6 +227,7 @@ class MissionTransfer:
         if t == "MISSION_REQUEST_LIST":
             self._on_request_list(msg.mission_type, peer, wall_us)
         elif t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            self._heard_form(peer, is_int=t == "MISSION_REQUEST_INT")
             self._on_request(msg, peer, wall_us, legacy=t == "MISSION_REQUEST")
         elif t == "MISSION_ACK":
             self._on_ack(msg, peer)
@@ -230,12 +243,20 @@ class MissionTransfer:
     def _ack(self, peer: tuple[int, int], result: int, mission_type: int) -> None:
         self._send(mavlink2.MAVLink_mission_ack_message(peer[0], peer[1], result, mission_type))
 
+    def _heard_form(self, peer: tuple[int, int], is_int: bool) -> None:
+        """Remember the peer's form; an upload in progress with it switches at once."""
+        self._peer_int[peer] = is_int
+        up = self._up
+        if up is not None and up.peer == peer:
+            up.legacy = not is_int
+
     def _request(self, up: _Upload, seq: int, wall_us: int) -> None:
-        self._send(
-            mavlink2.MAVLink_mission_request_int_message(
-                up.peer[0], up.peer[1], seq, up.mission_type
-            )
+        make = (
+            mavlink2.MAVLink_mission_request_message
+            if up.legacy
+            else mavlink2.MAVLink_mission_request_int_message
         )
+        self._send(make(up.peer[0], up.peer[1], seq, up.mission_type))
         up.last_request_us = wall_us
 
     def _on_count(self, msg: MAVLinkMessage, peer: tuple[int, int], wall_us: int) -> list[Event]:
@@ -253,7 +274,8 @@ class MissionTransfer:
             self._ack(peer, mavlink2.MAV_MISSION_NO_SPACE, mtype)
             self._notify(_SEV_WARNING, f"Plan of {msg.count} items: at most {self.max_items}")
             return []
-        self._up = _Upload(mtype, msg.count, peer, [], wall_us, wall_us)
+        legacy = self._peer_int.get(peer) is False
+        self._up = _Upload(mtype, msg.count, peer, [], wall_us, wall_us, legacy)
         self._request(self._up, 0, wall_us)
         return []
 
@@ -347,6 +369,16 @@ class MissionTransfer:
 
     def _on_ack(self, msg: MAVLinkMessage, peer: tuple[int, int]) -> None:
         up = self._up
+        if (
+            up is not None
+            and up.peer == peer
+            and up.legacy
+            and msg.type == mavlink2.MAV_MISSION_UNSUPPORTED
+        ):
+            # MAVSDK's answer to a legacy MISSION_REQUEST ("use the INT form"): ask again
+            self._heard_form(peer, is_int=True)
+            self._request(up, len(up.items), up.last_request_us)
+            return
         if up is not None and up.peer == peer and up.mission_type == msg.mission_type:
             self._up = None  # the client cancelled its upload: the old plan stays
             self.uploads_failed += 1
@@ -400,6 +432,9 @@ class MissionTransfer:
                 self._notify(_SEV_WARNING, f"Plan upload timed out at item {len(up.items)}")
             elif wall_us - up.last_request_us >= self.retry_us:
                 self.requests_resent += 1
+                if up.peer not in self._peer_int:  # form unknown: try the other one
+                    up.legacy = not up.legacy
+                    self.legacy_fallbacks += up.legacy
                 self._request(up, len(up.items), wall_us)
         d = self._down
         if d is None:
