@@ -6,6 +6,7 @@ A bad argument or config stops start-up with one line naming the field (exit cod
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -280,8 +281,29 @@ def _run_tool(args: argparse.Namespace) -> int:
     return result
 
 
+_NEGATIVE_VALUE = re.compile(r"^-\d")
+
+
+def join_negative_values(words: list[str]) -> list[str]:
+    """``--start -150,150`` as ``--start=-150,150``: argparse takes a value that starts with
+    a minus and is not a plain number for an option. A long option followed by such a word
+    takes it as its value (no option of hexsitl is spelled ``-<digit>``)."""
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        w = words[i]
+        nxt = words[i + 1] if i + 1 < len(words) else None
+        if w.startswith("--") and "=" not in w and nxt is not None and _NEGATIVE_VALUE.match(nxt):
+            out.append(f"{w}={nxt}")
+            i += 2
+            continue
+        out.append(w)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    words = list(sys.argv[1:] if argv is None else argv)
+    words = join_negative_values(list(sys.argv[1:] if argv is None else argv))
     parser = build_parser(words)
     args = parser.parse_args(words)
     try:
