@@ -1,12 +1,14 @@
 """Survey an area for fire with MAVSDK (native binding 4.x), as a ground station would.
 
-Plans a lawnmower over the area (autopilot.tools.survey_patterns) with the thermal camera's
-ground swath at the survey altitude (sim.thermal_camera.ThermalCameraParams FOV) and the
-chosen side overlap, uploads it (gimbal nadir, camera triggered by distance), arms, flies
-it, returns to launch and waits for the disarm. Meanwhile it collects the fire reports:
-the STATUSTEXT "Fire N at LAT, LON (CONF%)" always, and the camera component's
-CAMERA_IMAGE_CAPTURED fire reports when there is one (gcs_scripts/fire_reports.py). At
-the end it prints one row per fire track, optionally also as CSV.
+Asks ``hexsitl plan survey`` (gcs_scripts/survey_plan.py) for a lawnmower over the area with
+the camera's ground swath at the survey altitude (the field of view from the vehicle's
+CAMERA_INFORMATION) and the chosen side overlap, uploads it (gimbal nadir, camera triggered
+by distance), arms, flies it, returns to launch and waits for the disarm. Like every ground
+script it is a client over the wire: it imports neither the vehicle nor the simulator.
+Meanwhile it collects the fire reports: the STATUSTEXT "Fire N at LAT, LON (CONF%)" always,
+and the camera component's CAMERA_IMAGE_CAPTURED fire reports when there is one
+(gcs_scripts/fire_reports.py). At the end it prints one row per fire track, optionally also
+as CSV.
 
     python -m gcs_scripts.fire_survey --area "125,-400;125,-200;275,-200;275,-400" --alt 40
 
@@ -27,40 +29,38 @@ from typing import Any
 
 from mavsdk.asyncio import Configuration, Mavsdk, MavsdkConnectionError
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError
-from mavsdk.asyncio.plugins.camera import CameraAsync
+from mavsdk.asyncio.plugins.camera import CameraAsync, CameraError
 from mavsdk.asyncio.plugins.mission_raw import MissionItem as RawItem
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync, MissionRawError
 from mavsdk.asyncio.plugins.telemetry import FlightMode, TelemetryAsync
 from mavsdk.component_type import ComponentType
-from shapely.geometry import Polygon
 
-from autopilot.lib.config_error import ConfigError
-from autopilot.lib.geodesy import GeoOrigin
-from autopilot.msg.mission_item import MissionItem
-from autopilot.navigation.zones import Zone, zones_from_scenario
-from autopilot.sitl.qgc_plan import save_plan
-from autopilot.tools import survey_patterns as sp
-from autopilot.tools import survey_tool
 from gcs_scripts.fire_reports import DetectionLog, FireRecord, format_table, write_csv
 from gcs_scripts.fly_plan import FlightError, _arm, _wait_health, script_main
-from sim.thermal_camera import ThermalCameraParams
-from sim.world import ScenarioError, load_scenario
+from gcs_scripts.plan_file import PlanItem
+from gcs_scripts.survey_plan import (
+    CameraFov,
+    Home,
+    PlanToolError,
+    SurveyPlan,
+    SurveyRequest,
+    UsageError,
+    check_request,
+    make_plan,
+    parse_pairs,
+    polygon_from,
+)
 
 DEFAULT_URL = "udpin://0.0.0.0:14540"
 POLL_S = 0.5
 REPORT_EVERY_S = 5.0
-FRONT_OVERLAP = 0.5
-"""Along-track photo overlap: the camera trigger distance is half the footprint length."""
 HOME_WAIT_S = 10.0
+CAMERA_WAIT_S = 10.0
+"""How long to wait for the camera's CAMERA_INFORMATION (MAVSDK lists it after asking)."""
 DISARM_AFTER_LANDED_S = 10.0
-ZONE_MARGIN_M = 10.0
 
 Say = Callable[[str], None]
 Clock = Callable[[], Awaitable[float]]
-
-
-class UsageError(ValueError):
-    """A bad command line; the message names the flag."""
 
 
 class NoVehicle(FlightError):
@@ -68,33 +68,6 @@ class NoVehicle(FlightError):
 
 
 # --- arguments and planning (no vehicle needed) -----------------------------------------
-
-
-def parse_pairs(text: str, flag: str) -> list[tuple[float, float]]:
-    """``"N,E;N,E;..."`` -> [(N, E), ...]; UsageError naming ``flag`` otherwise."""
-    try:
-        return survey_tool.parse_pairs(text, flag)
-    except ConfigError as exc:
-        raise UsageError(str(exc)) from None
-
-
-def polygon_from(pts: Sequence[tuple[float, float]], flag: str) -> Polygon:
-    try:
-        return survey_tool.area_polygon(pts, flag)
-    except ConfigError as exc:
-        raise UsageError(str(exc)) from None
-
-
-def swath_width_m(alt_m: float, camera: ThermalCameraParams | None = None) -> float:
-    """Cross-track ground width of the thermal camera at nadir: 2·h·tan(hfov/2)."""
-    cam = camera if camera is not None else ThermalCameraParams()
-    return sp.footprint_width_m(alt_m, cam.hfov_rad)
-
-
-def trigger_distance_m(alt_m: float, camera: ThermalCameraParams | None = None) -> float:
-    """Photo spacing: the along-track footprint 2·h·tan(vfov/2) times (1 - front overlap)."""
-    cam = camera if camera is not None else ThermalCameraParams()
-    return round(sp.footprint_width_m(alt_m, cam.vfov_rad) * (1.0 - FRONT_OVERLAP), 2)
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,7 +86,15 @@ class SurveyOptions:
     flight_timeout_s: float = 1800.0
     csv: Path | None = None
     plan_out: Path | None = None
-    zones: tuple[Zone, ...] = ()
+    scenario: Path | None = None
+
+    @property
+    def request(self) -> SurveyRequest:
+        """What the plan tool is asked for."""
+        return SurveyRequest(
+            self.area_ne_m, self.area_latlon_deg, self.alt_m, self.speed_m_s, self.overlap,
+            self.turnaround_m, self.scenario,
+        )  # fmt: skip
 
 
 def add_connection_arguments(p: argparse.ArgumentParser, flight_help: str) -> None:
@@ -186,21 +167,15 @@ def options_from_args(ns: argparse.Namespace) -> SurveyOptions:
     area_ne = area_ll = None
     if ns.area is not None:
         area_ne = tuple(parse_pairs(ns.area, "--area"))
-        plan_pattern(polygon_from(area_ne, "--area"), ns.alt, ns.overlap, ns.turnaround, ())
+        polygon_from(area_ne, "--area")
     else:
         area_ll = tuple(parse_pairs(ns.area_latlon, "--area-latlon"))
         if any(not (-90.0 <= a <= 90.0 and -180.0 <= b <= 180.0) for a, b in area_ll):
             raise UsageError("--area-latlon: latitude/longitude out of range")
         polygon_from(area_ll, "--area-latlon")
-    zones: tuple[Zone, ...] = ()
-    if ns.scenario is not None:
-        if not Path(ns.scenario).is_file():
-            raise UsageError(f"--scenario: no such file {ns.scenario}")
-        try:
-            zones = zones_from_scenario(load_scenario(ns.scenario))
-        except ScenarioError as exc:
-            raise UsageError(f"--scenario: {exc}") from None
-    return SurveyOptions(
+    if ns.scenario is not None and not Path(ns.scenario).is_file():
+        raise UsageError(f"--scenario: no such file {ns.scenario}")
+    opts = SurveyOptions(
         area_ne_m=area_ne,
         area_latlon_deg=area_ll,
         alt_m=ns.alt,
@@ -213,58 +188,14 @@ def options_from_args(ns: argparse.Namespace) -> SurveyOptions:
         flight_timeout_s=ns.flight_timeout,
         csv=ns.csv,
         plan_out=ns.plan_out,
-        zones=zones,
+        scenario=ns.scenario,
     )
+    if area_ne is not None:  # metres about home: the tool can check it without a vehicle
+        check_request(opts.request)
+    return opts
 
 
-def plan_pattern(
-    area: Polygon, alt_m: float, overlap: float, turnaround_m: float, zones: Sequence[Zone]
-) -> sp.Lawnmower:
-    try:
-        return sp.lawnmower(
-            area,
-            swath_width_m(alt_m),
-            overlap,
-            zones=zones,
-            margin_m=ZONE_MARGIN_M,
-            turnaround_m=turnaround_m,
-        )
-    except ValueError as exc:
-        raise UsageError(f"--area: {exc}") from None
-
-
-def area_ne_about(opts: SurveyOptions, home: GeoOrigin) -> Polygon:
-    """The survey area in metres about the vehicle's home."""
-    if opts.area_ne_m is not None:
-        return polygon_from(opts.area_ne_m, "--area")
-    assert opts.area_latlon_deg is not None
-    ne = [home.to_ned(lat, lon, home.alt_m)[:2] for lat, lon in opts.area_latlon_deg]
-    return polygon_from(ne, "--area-latlon")
-
-
-def survey_mission(
-    opts: SurveyOptions, home: GeoOrigin
-) -> tuple[sp.Lawnmower, tuple[MissionItem, ...]]:
-    """The lawnmower and its mission: take-off, nadir gimbal, photos by distance, RTL."""
-    lm = plan_pattern(
-        area_ne_about(opts, home), opts.alt_m, opts.overlap, opts.turnaround_m, opts.zones
-    )
-    pts: Sequence[Sequence[float]] = lm.waypoints_ne_m
-    if opts.zones:  # the legs from and back to home, bent around the zones too
-        routed, _ = sp.avoid_exclusions([(0.0, 0.0), *pts, (0.0, 0.0)], opts.zones, ZONE_MARGIN_M)
-        pts = routed[1:-1]
-    items = sp.to_mission_items(
-        pts,
-        home,
-        opts.alt_m,
-        opts.speed_m_s,
-        camera=sp.CameraPlan(distance_m=trigger_distance_m(opts.alt_m)),
-        gimbal=sp.GimbalPlan(-90.0),
-    )
-    return lm, items
-
-
-def to_raw_items(items: Sequence[MissionItem]) -> list[Any]:
+def to_raw_items(items: Sequence[PlanItem]) -> list[Any]:
     """Mission items as MAVSDK MissionRaw items (the same MISSION_ITEM_INT fields)."""
     fields = "seq frame command current autocontinue param1 param2 param3 param4 x y z mission_type"
     return [RawItem(*(getattr(it, n) for n in fields.split())) for it in items]
@@ -303,16 +234,42 @@ def vehicle_clock(telemetry: Any) -> Clock:
     return now
 
 
-async def home_origin(telemetry: Any, timeout_s: float = HOME_WAIT_S) -> GeoOrigin:
+async def home_origin(telemetry: Any, timeout_s: float = HOME_WAIT_S) -> Home:
     deadline = time.monotonic() + timeout_s
     while True:
         h = await telemetry.home()
         lat, lon, alt = h.latitude_deg, h.longitude_deg, h.absolute_altitude_m
         if all(math.isfinite(v) for v in (lat, lon, alt)) and (lat, lon) != (0.0, 0.0):
-            return GeoOrigin(lat, lon, alt)
+            return Home(lat, lon, alt)
         if time.monotonic() > deadline:
             raise FlightError(f"no home position within {timeout_s:g} s")
         await asyncio.sleep(0.2)
+
+
+async def camera_fov(camera: Any, timeout_s: float, say: Say) -> CameraFov | None:
+    """The field of view of the first camera MAVSDK lists with optics data (its
+    CAMERA_INFORMATION), or None, said, when none does within ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with contextlib.suppress(CameraError):
+            for info in (await camera.camera_list()).cameras:
+                fov = CameraFov.from_information(
+                    info.focal_length_mm,
+                    info.horizontal_sensor_size_mm,
+                    info.vertical_sensor_size_mm,
+                )
+                if fov is not None:
+                    say(
+                        f"camera {info.component_id} {info.model_name}: field of view "
+                        f"{math.degrees(fov.hfov_rad):.1f}° x {math.degrees(fov.vfov_rad):.1f}°"
+                    )
+                    return fov
+        await asyncio.sleep(0.2)
+    say(
+        f"warning: no camera information within {timeout_s:g} s, "
+        "planning with the plan tool's default field of view"
+    )
+    return None
 
 
 class FireListener:
@@ -444,19 +401,17 @@ async def _fly_survey(
     mission_raw = MissionRawAsync(drone)
     try:
         home = await home_origin(telemetry)
-        try:
-            lm, items = survey_mission(opts, home)
-        except ValueError as exc:  # UsageError too: an --area-latlon seen from home
-            raise FlightError(f"cannot plan the survey: {exc}") from None
-        result.items, result.coverage_fraction = len(items), lm.coverage_fraction
+        camera = await camera_fov(listener.camera, CAMERA_WAIT_S, say)
+        plan = await plan_survey(opts, home, camera)
+        items = plan.items
+        result.items, result.coverage_fraction = len(items), plan.coverage_fraction
         say(
-            f"survey: {len(lm.lines_ne_m)} lines {lm.line_spacing_m:.1f} m apart (swath "
-            f"{lm.swath_width_m:.1f} m at {opts.alt_m:g} m), {lm.path_length_m:.0f} m, "
-            f"planned coverage {100.0 * lm.coverage_fraction:.1f} %, {len(items)} items"
+            f"survey: {plan.lines} lines {plan.line_spacing_m:.1f} m apart (swath "
+            f"{plan.swath_width_m:.1f} m at {opts.alt_m:g} m), {plan.path_length_m:.0f} m from "
+            f"home and back, planned coverage {100.0 * plan.coverage_fraction:.1f} %, "
+            f"{len(items)} items"
         )
         if opts.plan_out is not None:
-            save_plan(opts.plan_out, items, (home.lat_deg, home.lon_deg, home.alt_m),
-                      cruise_speed_m_s=opts.speed_m_s)  # fmt: skip
             say(f"wrote {opts.plan_out}")
         await _wait_health(telemetry, opts.health_timeout_s, say)
         try:
@@ -477,6 +432,15 @@ async def _fly_survey(
     finally:
         mission_raw.destroy()
         action.destroy()
+
+
+async def plan_survey(opts: SurveyOptions, home: Home, camera: CameraFov | None) -> SurveyPlan:
+    """The plan tool's survey about the vehicle's home (in a thread: MAVSDK's callbacks keep
+    running meanwhile); FlightError when it refuses."""
+    try:
+        return await asyncio.to_thread(make_plan, opts.request, home, camera, opts.plan_out)
+    except (PlanToolError, UsageError) as exc:  # UsageError: an --area-latlon seen from home
+        raise FlightError(f"cannot plan the survey: {exc}") from None
 
 
 async def _watch_mission(

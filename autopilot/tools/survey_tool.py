@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import math
 import sys
 from collections.abc import Sequence
@@ -59,6 +60,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     area.add_argument("--detections", default=None, help="perimeter: fire detections N,E;...")
     area.add_argument("--fire-buffer", type=float, default=5.0, help="m around the detections")
     p.add_argument("--scenario", type=Path, default=None, help="world TOML: home, no-fly zones")
+    p.add_argument(
+        "--no-zones",
+        action="store_true",
+        help="ignore the scenario's no-fly zones (plan over open ground)",
+    )
     p.add_argument("--home", default=None, help="LAT,LON,ALT_M (default: the scenario's)")
     p.add_argument("--alt", type=float, default=30.0, help="altitude above home, m")
     p.add_argument("--speed", type=float, default=5.0, help="cruise speed, m/s")
@@ -117,11 +123,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-fence", action="store_true", help="leave the zones out of the .plan")
     p.add_argument("--out", type=Path, default=None, help="write the mission as a QGC .plan")
     p.add_argument("--image", type=Path, default=None, help="draw the pattern (PNG)")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the summary as one JSON object (for scripts) instead of the table",
+    )
 
 
 def parse_pairs(text: str, flag: str) -> list[tuple[float, float]]:
-    """``"A,B;A,B;..."`` -> [(A, B), ...]; ConfigError naming ``flag`` otherwise (also
-    used by gcs_scripts/fire_survey.py)."""
+    """``"A,B;A,B;..."`` -> [(A, B), ...]; ConfigError naming ``flag`` otherwise."""
     out: list[tuple[float, float]] = []
     for part in text.replace(" ", "").strip(";").split(";"):
         vals = part.split(",")
@@ -275,6 +285,9 @@ class SurveyPlan:
     coverage_fraction: float | None = None
     swaths: BaseGeometry | None = None
     fire: Polygon | None = None
+    lines: int | None = None
+    """Lawnmower: the number of survey lines, ``line_spacing_m`` apart."""
+    line_spacing_m: float | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
@@ -327,7 +340,7 @@ def plan_survey(args: argparse.Namespace) -> SurveyPlan:
     _check_ranges(args)
     scenario = _scenario(args)
     home = _home(args, scenario)
-    zones = zones_from_scenario(scenario)
+    zones = () if args.no_zones else zones_from_scenario(scenario)
     polygon = _area(args, scenario, home)
     alt, speed = args.alt, args.speed
     swath = sp.footprint_width_m(alt, math.radians(args.hfov_deg))
@@ -362,6 +375,8 @@ def plan_survey(args: argparse.Namespace) -> SurveyPlan:
                 "requested_area": polygon,
                 "swaths": lm.swaths(),
                 "coverage_fraction": lm.coverage_fraction,
+                "lines": len(lm.lines_ne_m),
+                "line_spacing_m": lm.line_spacing_m,
             }
             notes.append(
                 f"{len(lm.lines_ne_m)} lines {lm.line_spacing_m:.2f} m apart, bearing "
@@ -586,12 +601,36 @@ def summary_lines(plan: SurveyPlan) -> list[str]:
     return lines
 
 
+def summary_json(plan: SurveyPlan) -> dict[str, Any]:
+    """The summary for a script (gcs_scripts/survey_plan.py reads it), SI units, null where
+    the pattern has no such figure: a ground station parses this, not the table."""
+    return {
+        "pattern": plan.pattern,
+        "home": [plan.home.lat_deg, plan.home.lon_deg, plan.home.alt_m],
+        "waypoints": len(plan.mission_ne),
+        "items": len(plan.items),
+        "altitude_m": plan.altitude_m,
+        "speed_m_s": plan.speed_m_s,
+        "swath_width_m": plan.swath_width_m,
+        "lines": plan.lines,
+        "line_spacing_m": plan.line_spacing_m,
+        "path_length_m": plan.path_length_m,
+        "flight_time_s": plan.flight_time_s,
+        "coverage_fraction": plan.coverage_fraction,
+        "blocked_legs": list(plan.blocked_legs),
+        "notes": list(plan.notes),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     plan = plan_survey(args)
     if args.out is not None:
         write_plan(args.out, plan, fence=not args.no_fence)
     if args.image is not None:
         write_pattern_png(plan, args.image)
+    if args.json:
+        sys.stdout.write(json.dumps(summary_json(plan)) + "\n")
+        return 0
     out = summary_lines(plan)
     if args.out is not None:
         out.append(f"wrote {args.out}")

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
 from autopilot.tools.demo import free_udp_port
-from gcs_scripts import fire_survey, fire_track, monitor
+from gcs_scripts import fire_survey, fire_track, monitor, survey_plan
 from gcs_scripts.fire_reports import (
     DetectionLog,
     FireText,
@@ -31,8 +31,15 @@ from gcs_scripts.fire_reports import (
     parse_photo_url,
     write_csv,
 )
+from gcs_scripts.plan_file import load_plan
+from sim.thermal_camera import ThermalCameraParams
 
 HOME = PX4_SITL_HOME
+GCS_HOME = survey_plan.Home(HOME.lat_deg, HOME.lon_deg, HOME.alt_m)
+"""The same home as the script learns it from HOME_POSITION."""
+_CAM = ThermalCameraParams()
+THERMAL = survey_plan.CameraFov(_CAM.hfov_rad, _CAM.vfov_rad)
+"""The simulated thermal camera's field of view (45° x 35°)."""
 # WGS-84 metres per degree at 47.397742° (see test_gcs_scripts_cli.py for the arithmetic)
 M_PER_DEG_N = 111_178.0
 M_PER_DEG_E = 75_499.0
@@ -225,9 +232,24 @@ def test_monitor_snapshot_shows_the_detections_panel() -> None:
 
 def test_thermal_swath_and_trigger_distance() -> None:
     # hfov 45°: 2 x 40 x tan(22.5°) = 80 x 0.41421 = 33.137 m
-    assert fire_survey.swath_width_m(40.0) == pytest.approx(33.137, abs=1e-3)
+    assert survey_plan.swath_width_m(40.0, THERMAL) == pytest.approx(33.137, abs=1e-3)
     # vfov 35°: 2 x 40 x tan(17.5°) = 80 x 0.31530 = 25.224 m, half of it (50 % overlap)
-    assert fire_survey.trigger_distance_m(40.0) == pytest.approx(12.61, abs=0.005)
+    assert survey_plan.trigger_distance_m(40.0, THERMAL) == pytest.approx(12.61, abs=0.005)
+
+
+def test_field_of_view_from_camera_information() -> None:
+    # the vehicle's CAMERA_INFORMATION (tests/protocol/test_camera_component.py): sensor
+    # 10.88 x 8.704 mm, focal 13.133 mm; hfov = 2 atan(5.44 / 13.133) = 2 x 22.50° = 45.0°,
+    # vfov = 2 atan(4.352 / 13.133) = 2 atan(0.33138) = 2 x 18.335° = 36.67°
+    fov = survey_plan.CameraFov.from_information(13.133, 10.88, 8.704)
+    assert fov is not None
+    assert math.degrees(fov.hfov_rad) == pytest.approx(45.0, abs=0.01)
+    assert math.degrees(fov.vfov_rad) == pytest.approx(36.67, abs=0.01)
+    # photos every 2 x 40 x 0.33138 x (1 - 0.5) = 13.26 m (13.255 before rounding)
+    assert survey_plan.trigger_distance_m(40.0, fov) == pytest.approx(13.26, abs=0.006)
+    # a camera without optics data sends zeros: no field of view, the tool's default
+    assert survey_plan.CameraFov.from_information(0.0, 10.88, 8.704) is None
+    assert survey_plan.CameraFov.from_information(13.1, math.nan, 8.7) is None
 
 
 def _opts(*args: str) -> fire_survey.SurveyOptions:
@@ -236,11 +258,13 @@ def _opts(*args: str) -> fire_survey.SurveyOptions:
 
 def test_survey_mission_over_the_ignition() -> None:
     opts = _opts("--area", AREA, "--alt", "40", "--speed", "8")
-    lm, items = fire_survey.survey_mission(opts, HOME)
+    lm = survey_plan.make_plan(opts.request, GCS_HOME, THERMAL)  # runs `hexsitl plan survey`
+    items = lm.items
     # 150 m across, swath 33.137, spacing 0.8 x 33.137 = 26.51:
     # n = ceil((150 - 33.137) / 26.51) + 1 = ceil(4.41) + 1 = 6 lines of 200 m
-    assert len(lm.lines_ne_m) == 6
+    assert lm.lines == 6
     assert lm.line_spacing_m == pytest.approx(26.51, abs=0.01)
+    assert lm.swath_width_m == pytest.approx(33.137, abs=1e-3)
     assert lm.coverage_fraction == pytest.approx(1.0, abs=1e-6)
     cmds = [it.command for it in items]
     # take-off, speed, gimbal nadir, first waypoint, photos every 12.61 m, 11 waypoints,
@@ -267,7 +291,7 @@ def test_latlon_area_is_the_same_area() -> None:
         f"{HOME.to_geodetic(n, e, 0.0)[0]:.8f},{HOME.to_geodetic(n, e, 0.0)[1]:.8f}"
         for n, e in corners
     )
-    poly = fire_survey.area_ne_about(_opts("--area-latlon", ll), HOME)
+    poly = survey_plan.area_ne_about(_opts("--area-latlon", ll).request, GCS_HOME)
     assert poly.area == pytest.approx(200.0 * 150.0, rel=1e-5)
     assert poly.bounds == pytest.approx((125.0, -400.0, 275.0, -200.0), abs=0.01)
 
@@ -276,12 +300,42 @@ def test_scenario_zones_are_kept_out(tmp_path: Path) -> None:
     # the fire scenario's farmstead no-fly zone: circle r 50 m at (300, 300)
     opts = _opts("--area", "200,200;200,400;400,400;400,200", "--scenario",
                  "sim/scenarios/fire_survey.toml")  # fmt: skip
-    _, items = fire_survey.survey_mission(opts, HOME)
-    for it in items:
-        if it.command == 16:
-            n = (it.x * 1e-7 - HOME.lat_deg) * M_PER_DEG_N
-            e = (it.y * 1e-7 - HOME.lon_deg) * M_PER_DEG_E
-            assert math.hypot(n - 300.0, e - 300.0) > 50.0
+    out = tmp_path / "kept_out.plan"
+    plan = survey_plan.make_plan(opts.request, GCS_HOME, THERMAL, out)
+    wps = [it for it in plan.items if it.command == 16]
+    assert len(wps) > 4
+    for it in wps:
+        n = (it.x * 1e-7 - HOME.lat_deg) * M_PER_DEG_N
+        e = (it.y * 1e-7 - HOME.lon_deg) * M_PER_DEG_E
+        assert math.hypot(n - 300.0, e - 300.0) > 50.0
+    # --plan-out: the tool's .plan is the mission flown, with the zones as its geofence
+    assert load_plan(out).items == plan.items
+    assert '"polygons"' in out.read_text() or '"circles"' in out.read_text()
+
+
+def test_without_a_scenario_the_plan_has_no_zones() -> None:
+    # the default world's hospital no-fly zone (r 60 m at -250, 250) lies inside this area;
+    # without --scenario the survey plans over open ground, as before the plan tool
+    opts = _opts("--area=-350,150;-350,400;-150,400;-150,150", "--alt", "40")
+    args = survey_plan.tool_arguments(opts.request, GCS_HOME, THERMAL, None)
+    assert "--no-zones" in args and not any(a.startswith("--scenario") for a in args)
+    assert "--polygon=-350.0,150.0;-350.0,400.0;-150.0,400.0;-150.0,150.0" in args
+    plan = survey_plan.make_plan(opts.request, GCS_HOME, THERMAL)
+    n = [(it.x * 1e-7 - HOME.lat_deg) * M_PER_DEG_N for it in plan.items if it.command == 16]
+    # 200 m across, swath 33.137, spacing 26.51: ceil((200 - 33.137) / 26.51) + 1 = 8 lines,
+    # none bent around the zone
+    assert plan.lines == 8
+    assert len(n) == 2 * 8
+
+
+def test_latlon_area_is_planned_about_the_vehicles_home() -> None:
+    corners = [(125.0, -400.0), (125.0, -200.0), (275.0, -200.0), (275.0, -400.0)]
+    ll = ";".join("{:.8f},{:.8f}".format(*HOME.to_geodetic(n, e, 0.0)[:2]) for n, e in corners)
+    by_ne = survey_plan.make_plan(_opts("--area", AREA).request, GCS_HOME, THERMAL)
+    by_ll = survey_plan.make_plan(_opts("--area-latlon", ll).request, GCS_HOME, THERMAL)
+    assert [(it.command, it.z) for it in by_ll.items] == [(it.command, it.z) for it in by_ne.items]
+    for a, b in zip(by_ll.items, by_ne.items, strict=True):
+        assert abs(a.x - b.x) <= 2 and abs(a.y - b.y) <= 2  # degE7: 2e-7° = 2 cm
 
 
 # --- command lines ------------------------------------------------------------------------
@@ -300,6 +354,20 @@ def test_scenario_zones_are_kept_out(tmp_path: Path) -> None:
         (["--area", "0,0;10,10;10,0;0,10"], "self-intersecting"),  # a bow tie
         (["--area-latlon", "47.4,8.5;95,8.5;47.5,8.6"], "out of range"),
         (["--area", AREA, "--scenario", "nope.toml"], "no such file nope.toml"),
+        # found by the plan tool's dry run before connecting, its flags named as ours
+        (["--area", AREA, "--alt", "2000"], "--alt: 2000 must be in (0, 1000] m"),
+        (["--area", AREA, "--turnaround", "600"], "--turnaround: 600 must be in [0, 500] m"),
+        # the area inside the farmstead no-fly zone (r 50 m at 300, 300)
+        (
+            [
+                "--area",
+                "290,290;290,310;310,310;310,290",
+                "--scenario",
+                "sim/scenarios/fire_survey.toml",
+            ],
+            "polygon lies inside the exclusion zones",
+        ),
+        (["--area", AREA, "--scenario", "pyproject.toml"], "--scenario: "),  # not a world
     ],
 )
 def test_fire_survey_usage_errors(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 
@@ -94,6 +95,33 @@ def test_lawnmower_plan_round_trips_through_qgc_plan(
     assert "path length 900 m" in text
     assert "planned coverage 100.0 %" in text
     assert "3 lines 33.14 m apart" in text
+
+
+def test_json_summary_for_scripts(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = survey_tool.run(_args("--pattern", "lawnmower", RECT, "--alt", "50", "--json"))
+    assert rc == 0
+    got = json.loads(capsys.readouterr().out)  # one JSON object, no table
+    # the same figures as the table of test_lawnmower_plan_round_trips_through_qgc_plan:
+    # swath 2 x 50 x tan(22.5°) = 41.421 m, spacing 0.8 x 41.421 = 33.137 m, 3 lines
+    assert (got["pattern"], got["lines"]) == ("lawnmower", 3)
+    assert got["swath_width_m"] == pytest.approx(41.421, abs=1e-3)
+    assert got["line_spacing_m"] == pytest.approx(33.137, abs=1e-3)
+    assert got["path_length_m"] == pytest.approx(899.73, abs=0.05)
+    assert got["coverage_fraction"] == pytest.approx(1.0, abs=1e-6)
+    assert got["home"] == [47.397742, 8.545594, 488.0]
+    assert got["items"] == len(survey_tool.plan_survey(_args("--pattern", "lawnmower", RECT,
+                                                             "--alt", "50")).items)  # fmt: skip
+
+
+def test_no_zones_ignores_the_scenarios_no_fly_zones() -> None:
+    # HOSPITAL overlaps the default world's helipad zone: routed around it, or not at all
+    with_zones = survey_tool.plan_survey(_args("--pattern", "lawnmower", HOSPITAL, "--alt", "50"))
+    without = survey_tool.plan_survey(
+        _args("--pattern", "lawnmower", HOSPITAL, "--alt", "50", "--no-zones")
+    )
+    assert len(with_zones.zones) > 0 and without.zones == ()
+    assert without.coverage_fraction == pytest.approx(1.0, abs=1e-6)
+    assert with_zones.coverage_fraction is not None and with_zones.coverage_fraction < 1.0
 
 
 def test_camera_trigger_distance_from_along_track_fov() -> None:
