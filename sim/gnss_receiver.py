@@ -11,29 +11,44 @@ at ``rate_hz`` and are delivered ``latency_s`` after their measurement, as
 Cost: the satellites' directions change by ~0.01 degree per second, so the sky (az, el of
 every satellite, ~70 us with numpy) is recomputed once per ``sky_update_s``; a fix is then
 ~10 rays against the world plus a 4x4 inverse (figures in docs/gnss_model.md).
+
+The satellite geometry (sky view past obstacles, DOP) is :mod:`autopilot.lib.gnss_geometry`,
+shared with the flight stack's HDOP prediction; its names are re-exported here.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from autopilot.lib.gnss_geometry import Dop, SatelliteInfo, Sky, dop, hdop_grid, map_grid, sky_view
 from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, GnssFix
 from sim.gnss_constellation import Constellation, gps_constellation
-from sim.world import LOS_ATTENUATED, LOS_CLEAR, World, map_grid
+from sim.world import World
 
 if TYPE_CHECKING:
     from sim.plant import PlantState
 
+__all__ = [
+    "NO_FIX_ACCURACY_M",
+    "NO_FIX_DOP",
+    "Dop",
+    "GnssReceiver",
+    "GnssReceiverParams",
+    "SatelliteInfo",
+    "Sky",
+    "dop",
+    "hdop_map",
+    "sky_view",
+    "write_hdop_png",
+]
+
 Vec3 = tuple[float, float, float]
-Sky = Sequence[tuple[int, float, float]]
-"""(prn, az_rad, el_rad) of satellites above the mask."""
 
 NO_FIX_DOP = 99.99
 """DOP reported without a fix (NMEA's largest); finite so MAVLink packing never fails."""
@@ -89,115 +104,6 @@ class GnssReceiverParams:
                 raise ValueError(f"GnssReceiverParams.{name} must be >= 0, got {v!r}")
         if not 0.0 <= self.elevation_mask_deg < 90.0:
             raise ValueError("GnssReceiverParams.elevation_mask_deg must be in [0, 90)")
-
-
-@dataclass(frozen=True, slots=True)
-class Dop:
-    gdop: float
-    pdop: float
-    hdop: float
-    vdop: float
-    tdop: float
-
-
-class SatelliteInfo(NamedTuple):
-    """One tracked satellite (for GPS_STATUS); a NamedTuple because ~10 are made per fix."""
-
-    prn: int
-    az_rad: float
-    el_rad: float
-    snr_db_hz: float
-    """Carrier-to-noise density: ~36 dB-Hz at 10 degrees up to ~48 at zenith, -10 through
-    canopy (typical of a patch antenna; only reported, not used by the error model)."""
-    attenuated: bool
-
-
-def dop(directions: Sequence[tuple[float, float]]) -> Dop | None:
-    """DOPs from (az_rad, el_rad) of the satellites used; None below 4 or when singular.
-
-    Geometry matrix rows (ENU unit vector from receiver to satellite, negated, and 1 for
-    the clock): G = [-cos el sin az, -cos el cos az, -sin el, 1]; Q = (G^T G)^-1;
-    HDOP = sqrt(Q_ee + Q_nn), VDOP = sqrt(Q_uu), PDOP = sqrt(HDOP^2 + VDOP^2),
-    TDOP = sqrt(Q_tt), GDOP = sqrt(PDOP^2 + TDOP^2).
-
-    Plain floats: the 10 sums of G^T G, a 4x4 Cholesky factor L and the diagonal of
-    Q = L^-T L^-1 (~10 us, against ~90 us for numpy's inv and condition number on 4x4)."""
-    if len(directions) < 4:
-        return None
-    a00 = a01 = a02 = a03 = a11 = a12 = a13 = a22 = a23 = 0.0
-    for az, el in directions:
-        ce = math.cos(el)
-        x = -ce * math.sin(az)
-        y = -ce * math.cos(az)
-        z = -math.sin(el)
-        a00 += x * x
-        a01 += x * y
-        a02 += x * z
-        a03 += x
-        a11 += y * y
-        a12 += y * z
-        a13 += y
-        a22 += z * z
-        a23 += z
-    a33 = float(len(directions))
-    # Cholesky A = L L^T; a pivot that vanishes relative to its diagonal means a singular
-    # geometry (e.g. all satellites on one cone about the vertical)
-    eps = 1e-9
-    if a00 <= eps:
-        return None
-    l00 = math.sqrt(a00)
-    l10, l20, l30 = a01 / l00, a02 / l00, a03 / l00
-    p11 = a11 - l10 * l10
-    if p11 <= eps * a11:
-        return None
-    l11 = math.sqrt(p11)
-    l21 = (a12 - l20 * l10) / l11
-    l31 = (a13 - l30 * l10) / l11
-    p22 = a22 - l20 * l20 - l21 * l21
-    if p22 <= eps * a22:
-        return None
-    l22 = math.sqrt(p22)
-    l32 = (a23 - l30 * l20 - l31 * l21) / l22
-    p33 = a33 - l30 * l30 - l31 * l31 - l32 * l32
-    if p33 <= eps * a33:
-        return None
-    l33 = math.sqrt(p33)
-    # W = L^-1 (lower triangular); Q_jj = sum_i W_ij^2
-    w00 = 1.0 / l00
-    w11 = 1.0 / l11
-    w22 = 1.0 / l22
-    w33 = 1.0 / l33
-    w10 = -l10 * w00 * w11
-    w21 = -l21 * w11 * w22
-    w20 = -(l20 * w00 + l21 * w10) * w22
-    w32 = -l32 * w22 * w33
-    w31 = -(l31 * w11 + l32 * w21) * w33
-    w30 = -(l30 * w00 + l31 * w10 + l32 * w20) * w33
-    qe = w00 * w00 + w10 * w10 + w20 * w20 + w30 * w30
-    qn = w11 * w11 + w21 * w21 + w31 * w31
-    qu = w22 * w22 + w32 * w32
-    qt = w33 * w33
-    h2 = qe + qn
-    return Dop(
-        gdop=math.sqrt(h2 + qu + qt),
-        pdop=math.sqrt(h2 + qu),
-        hdop=math.sqrt(h2),
-        vdop=math.sqrt(qu),
-        tdop=math.sqrt(qt),
-    )
-
-
-def sky_view(world: World, sky: Sky, p_ned: Vec3) -> list[SatelliteInfo]:
-    """The satellites of ``sky`` whose line of sight from ``p_ned`` is not blocked."""
-    out: list[SatelliteInfo] = []
-    ray = world.ray_obstruction
-    for prn, az, el in sky:
-        los = ray(p_ned, az, el)
-        if los == LOS_CLEAR:
-            out.append(SatelliteInfo(prn, az, el, 33.0 + 15.0 * math.sin(el), False))
-        elif los == LOS_ATTENUATED:
-            out.append(SatelliteInfo(prn, az, el, 23.0 + 15.0 * math.sin(el), True))
-    return out
 
 
 class GnssReceiver:
@@ -395,18 +301,7 @@ def hdop_map(
     c = constellation if constellation is not None else gps_constellation()
     o = world.origin
     sky = c.visible_satellites(o.lat_deg, o.lon_deg, o.alt_m, t_s, mask_deg)
-    coords = map_grid(extent_m, step_m)
-    hd = np.full((len(coords), len(coords)), np.nan)
-    count = np.zeros((len(coords), len(coords)), dtype=np.int64)
-    for i, n in enumerate(coords):
-        for j, e in enumerate(coords):
-            p = (n, e, -(world.terrain_height_m(n, e) + height_agl_m))
-            seen = sky_view(world, sky, p)
-            count[i, j] = len(seen)
-            g = dop([(s.az_rad, s.el_rad) for s in seen])
-            if g is not None:
-                hd[i, j] = g.hdop
-    return hd, count
+    return hdop_grid(world, sky, map_grid(extent_m, step_m), height_agl_m)
 
 
 def write_hdop_png(

@@ -7,6 +7,11 @@ GNSS receiver can ask, about ten times per satellite per fix, whether the line o
 from the antenna toward a satellite is blocked. The file format is documented in
 docs/gnss_model.md; a bad file raises :class:`ScenarioError` naming the field.
 
+The geometry itself (polygons, prisms, the ray test) is pure and lives in
+:mod:`autopilot.lib.polygon` and :mod:`autopilot.lib.obstacle_field`, so that the flight
+stack's a-priori map predicts the same sky as the simulated receiver sees; the names are
+re-exported here for the simulator's users.
+
 Frame: local NED metres about home (``n``, ``e``, ``d``; ``d`` = -height above home's
 ground). Terrain and obstacle heights are metres *up* from home's ground level.
 """
@@ -15,30 +20,58 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from autopilot.lib.geodesy import GeoOrigin
+from autopilot.lib.gnss_geometry import map_grid
+from autopilot.lib.obstacle_field import (
+    LOS_ATTENUATED,
+    LOS_BLOCKED,
+    LOS_CLEAR,
+    OBSTACLE_KINDS,
+    DegradedArea,
+    Obstacle,
+    ObstacleField,
+    Terrain,
+    TerrainGrid,
+)
+from autopilot.lib.polygon import distance_to_polygon_m, point_in_polygon, segments_cross
 
 if TYPE_CHECKING:
     from sim.fire_scenario import FireSpec
+
+__all__ = [
+    "LOS_ATTENUATED",
+    "LOS_BLOCKED",
+    "LOS_CLEAR",
+    "OBSTACLE_KINDS",
+    "DegradedArea",
+    "NoFlyZone",
+    "Obstacle",
+    "Scenario",
+    "ScenarioError",
+    "Terrain",
+    "TerrainGrid",
+    "Wind",
+    "World",
+    "default_scenario",
+    "distance_to_polygon_m",
+    "load_scenario",
+    "map_grid",
+    "point_in_polygon",
+    "scenario_from_mapping",
+]
 
 Point = tuple[float, float]
 """(north, east) metres about home."""
 Polygon = tuple[Point, ...]
 Vec3 = tuple[float, float, float]
 
-OBSTACLE_KINDS = ("building", "canopy", "ridge")
 TURBULENCE_W20_M_S = {"none": 0.0, "light": 7.7, "moderate": 15.4, "severe": 23.1}
 """MIL-F-8785C low-altitude turbulence: wind speed at 20 ft, W20 = 15 / 30 / 45 kn."""
-
-LOS_CLEAR = 0
-LOS_ATTENUATED = 1
-"""The ray passes only through tree canopy: the signal is weakened, not lost."""
-LOS_BLOCKED = 2
 
 
 class ScenarioError(ValueError):
@@ -46,37 +79,6 @@ class ScenarioError(ValueError):
 
 
 # --- scenario data -------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, slots=True)
-class TerrainGrid:
-    """Heights on a regular grid; bilinear between nodes, clamped to the edge outside."""
-
-    origin_n_m: float
-    """North of the south-west node (row 0, column 0)."""
-    origin_e_m: float
-    spacing_m: float
-    heights_m: tuple[tuple[float, ...], ...]
-    """Rows from south to north, columns from west to east, metres up from home's ground."""
-
-
-@dataclass(frozen=True, slots=True)
-class Terrain:
-    height_m: float = 0.0
-    """Flat terrain height (used when ``grid`` is None)."""
-    grid: TerrainGrid | None = None
-
-
-@dataclass(frozen=True, slots=True)
-class Obstacle:
-    """A vertical prism: ``polygon_ne_m`` from the ground up to ``height_m`` above it."""
-
-    name: str
-    kind: str
-    """'building' and 'ridge' block a signal; 'canopy' attenuates it."""
-    polygon_ne_m: Polygon
-    height_m: float
-    """Above the terrain at the polygon's first vertex (the prism's base)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,23 +99,6 @@ class NoFlyZone:
         dn = n_m - self.center_ne_m[0]
         de = e_m - self.center_ne_m[1]
         return dn * dn + de * de <= self.radius_m * self.radius_m
-
-
-@dataclass(frozen=True, slots=True)
-class DegradedArea:
-    """Where GNSS is worse than the sky view alone explains (interference, spoofing tests)."""
-
-    name: str
-    polygon_ne_m: Polygon
-    extra_error_m: float = 0.0
-    """Added root-sum-square to the horizontal and vertical 1-sigma position error."""
-    jamming: bool = False
-    """All satellites lost, and the receiver reports that it is being jammed."""
-    outage: bool = False
-    """All satellites lost (no signal, e.g. under a bridge or in a tunnel)."""
-
-    def contains(self, n_m: float, e_m: float) -> bool:
-        return point_in_polygon(n_m, e_m, self.polygon_ne_m)
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,79 +142,7 @@ class Scenario:
     """The ``[fire]`` table (sim/fire_scenario.py), None when the scenario has no fire."""
 
 
-# --- geometry helpers ----------------------------------------------------------------------
-
-
-def point_in_polygon(n_m: float, e_m: float, poly: Polygon) -> bool:
-    """Even-odd rule (a point on an edge may fall either way)."""
-    inside = False
-    pn, pe = poly[-1]
-    for qn, qe in poly:
-        if (qe > e_m) != (pe > e_m) and n_m < pn + (e_m - pe) * (qn - pn) / (qe - pe):
-            inside = not inside
-        pn, pe = qn, qe
-    return inside
-
-
-def _segments_cross(
-    an: float, ae: float, bn: float, be: float, cn: float, ce: float, dn: float, de: float
-) -> bool:
-    """Do segments AB and CD intersect (touching counts)?"""
-    d1 = (dn - cn) * (ae - ce) - (de - ce) * (an - cn)
-    d2 = (dn - cn) * (be - ce) - (de - ce) * (bn - cn)
-    if (d1 > 0.0 and d2 > 0.0) or (d1 < 0.0 and d2 < 0.0):
-        return False
-    d3 = (bn - an) * (ce - ae) - (be - ae) * (cn - an)
-    d4 = (bn - an) * (de - ae) - (be - ae) * (dn - an)
-    if (d3 > 0.0 and d4 > 0.0) or (d3 < 0.0 and d4 < 0.0):
-        return False
-    if d1 == 0.0 and d2 == 0.0:  # collinear: overlap of the projections
-        return max(min(an, bn), min(cn, dn)) <= min(max(an, bn), max(cn, dn)) and max(
-            min(ae, be), min(ce, de)
-        ) <= min(max(ae, be), max(ce, de))
-    return True
-
-
-def _segment_meets_box(
-    n0: float, e0: float, n1: float, e1: float, nmin: float, nmax: float, emin: float, emax: float
-) -> bool:
-    """Liang–Barsky: does segment (n0, e0)-(n1, e1) meet the box [nmin, nmax] x [emin, emax]?"""
-    t0, t1 = 0.0, 1.0
-    for d, lo, hi, x in ((n1 - n0, nmin, nmax, n0), (e1 - e0, emin, emax, e0)):
-        if d == 0.0:
-            if x < lo or x > hi:
-                return False
-            continue
-        a = (lo - x) / d
-        b = (hi - x) / d
-        if a > b:
-            a, b = b, a
-        if a > t0:
-            t0 = a
-        if b < t1:
-            t1 = b
-        if t0 > t1:
-            return False
-    return True
-
-
-def distance_to_polygon_m(n_m: float, e_m: float, poly: Polygon) -> float:
-    """Horizontal distance to the polygon (0 inside)."""
-    if point_in_polygon(n_m, e_m, poly):
-        return 0.0
-    best = math.inf
-    pn, pe = poly[-1]
-    for qn, qe in poly:
-        dn, de = qn - pn, qe - pe
-        ll = dn * dn + de * de
-        t = ((n_m - pn) * dn + (e_m - pe) * de) / ll if ll > 0.0 else 0.0
-        t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
-        x, y = pn + t * dn - n_m, pe + t * de - e_m
-        d2 = x * x + y * y
-        if d2 < best:
-            best = d2
-        pn, pe = qn, qe
-    return math.sqrt(best)
+# --- geometry helpers (load-time validation) -------------------------------------------
 
 
 def _polygon_area_m2(poly: Polygon) -> float:
@@ -250,7 +163,7 @@ def _is_simple(poly: Polygon) -> bool:
             if j == i + 1 or (i == 0 and j == m - 1):
                 continue
             (a, b), (c, d) = edges[i], edges[j]
-            if _segments_cross(a[0], a[1], b[0], b[1], c[0], c[1], d[0], d[1]):
+            if segments_cross(a[0], a[1], b[0], b[1], c[0], c[1], d[0], d[1]):
                 return False
     return True
 
@@ -258,187 +171,17 @@ def _is_simple(poly: Polygon) -> bool:
 # --- the world: fast queries ---------------------------------------------------------------
 
 
-class _Prism:
-    __slots__ = ("edges", "emax", "emin", "is_box", "nmax", "nmin", "obstacle", "poly", "top_m")
+class World(ObstacleField):
+    """A scenario with the geometric queries the GNSS receiver and the map need (the ray
+    test and terrain come from :class:`ObstacleField`, inherited so they cost no extra call)."""
 
-    def __init__(self, obstacle: Obstacle, base_m: float) -> None:
-        p = obstacle.polygon_ne_m
-        self.obstacle = obstacle
-        self.poly = p
-        self.top_m = base_m + obstacle.height_m
-        self.nmin = min(v[0] for v in p)
-        self.nmax = max(v[0] for v in p)
-        self.emin = min(v[1] for v in p)
-        self.emax = max(v[1] for v in p)
-        self.edges = tuple((p[i - 1][0], p[i - 1][1], p[i][0], p[i][1]) for i in range(len(p)))
-        self.is_box = len(p) == 4 and all(
-            (a[0] == b[0]) != (a[1] == b[1]) for a, b in zip(p, p[1:] + p[:1], strict=True)
-        )
-        """An axis-aligned rectangle: the box clip alone is the exact test."""
-
-    def hit(self, n0: float, e0: float, n1: float, e1: float) -> bool:
-        """Does the horizontal segment (n0, e0)-(n1, e1) touch the footprint?"""
-        if not _segment_meets_box(n0, e0, n1, e1, self.nmin, self.nmax, self.emin, self.emax):
-            return False
-        if self.is_box:
-            return True
-        if point_in_polygon(n0, e0, self.poly):
-            return True
-        for an, ae, bn, be in self.edges:  # noqa: SIM110 (a loop beats any() + generator)
-            if _segments_cross(n0, e0, n1, e1, an, ae, bn, be):
-                return True
-        return False
-
-
-class World:
-    """A scenario with the geometric queries the GNSS receiver and the map need."""
-
-    __slots__ = (
-        "_canopy",
-        "_canopy_t",
-        "_grid",
-        "_hard",
-        "_hard_t",
-        "_max_terrain_m",
-        "_max_top_m",
-        "origin",
-        "scenario",
-    )
+    __slots__ = ("origin", "scenario")
 
     def __init__(self, scenario: Scenario) -> None:
+        super().__init__(scenario.terrain, scenario.obstacles)
         self.scenario = scenario
         self.origin = scenario.home
-        self._grid = scenario.terrain.grid
-        if self._grid is None:
-            self._max_terrain_m = scenario.terrain.height_m
-        else:
-            self._max_terrain_m = max(max(r) for r in self._grid.heights_m)
-        prisms = [_Prism(o, self.terrain_height_m(*o.polygon_ne_m[0])) for o in scenario.obstacles]
-        self._hard = tuple(p for p in prisms if p.obstacle.kind != "canopy")
-        self._canopy = tuple(p for p in prisms if p.obstacle.kind == "canopy")
-        # flat tuples for the ray loop (tuple unpacking beats five slot reads per prism)
-        self._hard_t = tuple((p.top_m, p.nmin, p.nmax, p.emin, p.emax, p) for p in self._hard)
-        self._canopy_t = tuple((p.top_m, p.nmin, p.nmax, p.emin, p.emax, p) for p in self._canopy)
-        self._max_top_m = max([self._max_terrain_m] + [p.top_m for p in prisms])
 
-    # terrain
-    def terrain_height_m(self, n_m: float, e_m: float) -> float:
-        """Ground height (up from home's ground level) at a point."""
-        g = self._grid
-        if g is None:
-            return self.scenario.terrain.height_m
-        h = g.heights_m
-        rows, cols = len(h), len(h[0])
-        x = (e_m - g.origin_e_m) / g.spacing_m
-        y = (n_m - g.origin_n_m) / g.spacing_m
-        x = 0.0 if x < 0.0 else (cols - 1.0) if x > cols - 1.0 else x
-        y = 0.0 if y < 0.0 else (rows - 1.0) if y > rows - 1.0 else y
-        j = min(int(x), cols - 2) if cols > 1 else 0
-        i = min(int(y), rows - 2) if rows > 1 else 0
-        fx = x - j
-        fy = y - i
-        j1 = j + 1 if cols > 1 else j
-        i1 = i + 1 if rows > 1 else i
-        r0, r1 = h[i], h[i1]
-        s = r0[j] + (r0[j1] - r0[j]) * fx
-        t = r1[j] + (r1[j1] - r1[j]) * fx
-        return s + (t - s) * fy
-
-    def surface_height_m(self, n_m: float, e_m: float) -> float:
-        """Top of whatever is under a point: terrain or the highest obstacle covering it."""
-        top = self.terrain_height_m(n_m, e_m)
-        for p in self._hard + self._canopy:
-            if (
-                p.top_m > top
-                and p.nmin <= n_m <= p.nmax
-                and p.emin <= e_m <= p.emax
-                and point_in_polygon(n_m, e_m, p.poly)
-            ):
-                top = p.top_m
-        return top
-
-    # line of sight
-    def ray_obstruction(self, p_ned: Vec3, az_rad: float, el_rad: float) -> int:
-        """LOS_CLEAR, LOS_ATTENUATED (canopy only) or LOS_BLOCKED for a ray from ``p_ned``
-        toward azimuth ``az_rad`` (clockwise from north) and elevation ``el_rad``.
-
-        A prism of top height H can only be met while the ray is below H, i.e. within the
-        horizontal distance (H - up) / tan(el): that clipped segment is tested against the
-        footprint's bounding box first and then against its edges."""
-        if el_rad <= 0.0:
-            return LOS_BLOCKED
-        n0, e0, d0 = p_ned
-        up0 = -d0
-        if up0 >= self._max_top_m:
-            return LOS_CLEAR  # above every obstacle and the terrain (a rising ray stays so)
-        cot = 0.0 if el_rad >= 1.5707963 else math.cos(el_rad) / math.sin(el_rad)
-        cn = math.cos(az_rad) * cot
-        ce = math.sin(az_rad) * cot
-        for top, nmin, nmax, emin, emax, p in self._hard_t:
-            dh = top - up0
-            if dh <= 0.0:
-                continue
-            n1 = n0 + cn * dh
-            e1 = e0 + ce * dh
-            if n0 < n1:
-                if n1 < nmin or n0 > nmax:
-                    continue
-            elif n0 < nmin or n1 > nmax:
-                continue
-            if e0 < e1:
-                if e1 < emin or e0 > emax:
-                    continue
-            elif e0 < emin or e1 > emax:
-                continue
-            if p.hit(n0, e0, n1, e1):
-                return LOS_BLOCKED
-        if (
-            self._grid is not None
-            and up0 < self._max_terrain_m
-            and self._terrain_hit(n0, e0, up0, cn, ce)
-        ):
-            return LOS_BLOCKED
-        for top, nmin, nmax, emin, emax, p in self._canopy_t:
-            dh = top - up0
-            if dh <= 0.0:
-                continue
-            n1 = n0 + cn * dh
-            e1 = e0 + ce * dh
-            if (
-                (n1 if n1 > n0 else n0) >= nmin
-                and (n0 if n1 > n0 else n1) <= nmax
-                and (e1 if e1 > e0 else e0) >= emin
-                and (e0 if e1 > e0 else e1) <= emax
-                and p.hit(n0, e0, n1, e1)
-            ):
-                return LOS_ATTENUATED
-        return LOS_CLEAR
-
-    def line_of_sight_blocked(self, p_ned: Vec3, az_rad: float, el_rad: float) -> bool:
-        """True if anything (building, ridge, canopy, terrain) is between the point and a
-        satellite in direction (az, el)."""
-        return self.ray_obstruction(p_ned, az_rad, el_rad) != LOS_CLEAR
-
-    def _terrain_hit(self, n0: float, e0: float, up0: float, cn: float, ce: float) -> bool:
-        """March the ray over the grid in half-spacing steps until it is above the highest
-        node (cn, ce: horizontal metres per metre of climb)."""
-        g = self._grid
-        assert g is not None
-        climb = self._max_terrain_m - up0
-        horiz = math.hypot(cn, ce) * climb
-        step = 0.5 * g.spacing_m
-        k = 1
-        while k * step <= horiz + step:
-            f = min(1.0, k * step / horiz) if horiz > 0.0 else 1.0
-            dh = f * climb
-            if self.terrain_height_m(n0 + cn * dh, e0 + ce * dh) > up0 + dh:
-                return True
-            if f >= 1.0:
-                break
-            k += 1
-        return False
-
-    # areas
     def degraded_area_at(self, n_m: float, e_m: float) -> DegradedArea | None:
         """The first GPS-degraded area containing the point, if any."""
         for a in self.scenario.degraded_areas:
@@ -451,33 +194,6 @@ class World:
             if z.contains(n_m, e_m):
                 return z
         return None
-
-    def multipath_exposure(self, p_ned: Vec3, decay_m: float) -> float:
-        """0 in the open .. 1 against a wall: exp(-distance / decay) to the nearest building
-        or ridge whose top is above the antenna (a reflector the antenna can see), canopy
-        counting half (diffuse scattering)."""
-        n, e, d = p_ned
-        up = -d
-        reach = 5.0 * decay_m
-        best = 0.0
-        for group, weight in ((self._hard, 1.0), (self._canopy, 0.5)):
-            for p in group:
-                if (
-                    p.top_m <= up
-                    or n < p.nmin - reach
-                    or n > p.nmax + reach
-                    or e < p.emin - reach
-                    or e > p.emax + reach
-                ):
-                    continue
-                bn = p.nmin - n if n < p.nmin else n - p.nmax if n > p.nmax else 0.0
-                be = p.emin - e if e < p.emin else e - p.emax if e > p.emax else 0.0
-                if weight * math.exp(-math.hypot(bn, be) / decay_m) <= best:
-                    continue  # even the bounding box is farther than the best so far
-                x = weight * math.exp(-distance_to_polygon_m(n, e, p.poly) / decay_m)
-                if x > best:
-                    best = x
-        return best
 
 
 # --- loading and validation ----------------------------------------------------------------
@@ -744,11 +460,3 @@ def default_scenario() -> Scenario:
     """The scenario shipped with the package (sim/scenarios/default.toml)."""
     text = resources.files("sim.scenarios").joinpath("default.toml").read_text(encoding="utf-8")
     return _parse(text, "sim/scenarios/default.toml")
-
-
-def map_grid(extent_m: float, step_m: float) -> Sequence[float]:
-    """Cell-centre coordinates -extent .. +extent (inclusive when it falls on a step)."""
-    if not (extent_m > 0.0 and step_m > 0.0):
-        raise ValueError("map_grid: extent_m and step_m must be > 0")
-    k = math.floor(extent_m / step_m + 1e-9)
-    return [i * step_m for i in range(-k, k + 1)]

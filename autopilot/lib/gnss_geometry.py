@@ -1,0 +1,160 @@
+"""Satellite geometry seen from a point: the sky view past obstacles and the DOP it gives.
+
+Pure maths shared by the simulated receiver (``sim.gnss_receiver``: what the antenna sees
+on each fix) and the flight stack (its predicted-HDOP map for the planner, computed from
+the a-priori map and almanac): one implementation, so for the same map point, sky and
+height the prediction equals what the receiver would compute.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from autopilot.lib.obstacle_field import LOS_ATTENUATED, LOS_CLEAR, ObstacleField
+
+Vec3 = tuple[float, float, float]
+Sky = Sequence[tuple[int, float, float]]
+"""(prn, az_rad, el_rad) of satellites above the mask."""
+
+
+@dataclass(frozen=True, slots=True)
+class Dop:
+    gdop: float
+    pdop: float
+    hdop: float
+    vdop: float
+    tdop: float
+
+
+class SatelliteInfo(NamedTuple):
+    """One tracked satellite (for GPS_STATUS); a NamedTuple because ~10 are made per fix."""
+
+    prn: int
+    az_rad: float
+    el_rad: float
+    snr_db_hz: float
+    """Carrier-to-noise density: ~36 dB-Hz at 10 degrees up to ~48 at zenith, -10 through
+    canopy (typical of a patch antenna; only reported, not used by the error model)."""
+    attenuated: bool
+
+
+def dop(directions: Sequence[tuple[float, float]]) -> Dop | None:
+    """DOPs from (az_rad, el_rad) of the satellites used; None below 4 or when singular.
+
+    Geometry matrix rows (ENU unit vector from receiver to satellite, negated, and 1 for
+    the clock): G = [-cos el sin az, -cos el cos az, -sin el, 1]; Q = (G^T G)^-1;
+    HDOP = sqrt(Q_ee + Q_nn), VDOP = sqrt(Q_uu), PDOP = sqrt(HDOP^2 + VDOP^2),
+    TDOP = sqrt(Q_tt), GDOP = sqrt(PDOP^2 + TDOP^2).
+
+    Plain floats: the 10 sums of G^T G, a 4x4 Cholesky factor L and the diagonal of
+    Q = L^-T L^-1 (~10 us, against ~90 us for numpy's inv and condition number on 4x4)."""
+    if len(directions) < 4:
+        return None
+    a00 = a01 = a02 = a03 = a11 = a12 = a13 = a22 = a23 = 0.0
+    for az, el in directions:
+        ce = math.cos(el)
+        x = -ce * math.sin(az)
+        y = -ce * math.cos(az)
+        z = -math.sin(el)
+        a00 += x * x
+        a01 += x * y
+        a02 += x * z
+        a03 += x
+        a11 += y * y
+        a12 += y * z
+        a13 += y
+        a22 += z * z
+        a23 += z
+    a33 = float(len(directions))
+    # Cholesky A = L L^T; a pivot that vanishes relative to its diagonal means a singular
+    # geometry (e.g. all satellites on one cone about the vertical)
+    eps = 1e-9
+    if a00 <= eps:
+        return None
+    l00 = math.sqrt(a00)
+    l10, l20, l30 = a01 / l00, a02 / l00, a03 / l00
+    p11 = a11 - l10 * l10
+    if p11 <= eps * a11:
+        return None
+    l11 = math.sqrt(p11)
+    l21 = (a12 - l20 * l10) / l11
+    l31 = (a13 - l30 * l10) / l11
+    p22 = a22 - l20 * l20 - l21 * l21
+    if p22 <= eps * a22:
+        return None
+    l22 = math.sqrt(p22)
+    l32 = (a23 - l30 * l20 - l31 * l21) / l22
+    p33 = a33 - l30 * l30 - l31 * l31 - l32 * l32
+    if p33 <= eps * a33:
+        return None
+    l33 = math.sqrt(p33)
+    # W = L^-1 (lower triangular); Q_jj = sum_i W_ij^2
+    w00 = 1.0 / l00
+    w11 = 1.0 / l11
+    w22 = 1.0 / l22
+    w33 = 1.0 / l33
+    w10 = -l10 * w00 * w11
+    w21 = -l21 * w11 * w22
+    w20 = -(l20 * w00 + l21 * w10) * w22
+    w32 = -l32 * w22 * w33
+    w31 = -(l31 * w11 + l32 * w21) * w33
+    w30 = -(l30 * w00 + l31 * w10 + l32 * w20) * w33
+    qe = w00 * w00 + w10 * w10 + w20 * w20 + w30 * w30
+    qn = w11 * w11 + w21 * w21 + w31 * w31
+    qu = w22 * w22 + w32 * w32
+    qt = w33 * w33
+    h2 = qe + qn
+    return Dop(
+        gdop=math.sqrt(h2 + qu + qt),
+        pdop=math.sqrt(h2 + qu),
+        hdop=math.sqrt(h2),
+        vdop=math.sqrt(qu),
+        tdop=math.sqrt(qt),
+    )
+
+
+def sky_view(world: ObstacleField, sky: Sky, p_ned: Vec3) -> list[SatelliteInfo]:
+    """The satellites of ``sky`` whose line of sight from ``p_ned`` is not blocked."""
+    out: list[SatelliteInfo] = []
+    ray = world.ray_obstruction
+    for prn, az, el in sky:
+        los = ray(p_ned, az, el)
+        if los == LOS_CLEAR:
+            out.append(SatelliteInfo(prn, az, el, 33.0 + 15.0 * math.sin(el), False))
+        elif los == LOS_ATTENUATED:
+            out.append(SatelliteInfo(prn, az, el, 23.0 + 15.0 * math.sin(el), True))
+    return out
+
+
+def map_grid(extent_m: float, step_m: float) -> Sequence[float]:
+    """Cell-centre coordinates -extent .. +extent (inclusive when it falls on a step)."""
+    if not (extent_m > 0.0 and step_m > 0.0):
+        raise ValueError("map_grid: extent_m and step_m must be > 0")
+    k = math.floor(extent_m / step_m + 1e-9)
+    return [i * step_m for i in range(-k, k + 1)]
+
+
+def hdop_grid(
+    field: ObstacleField, sky: Sky, coords_m: Sequence[float], height_agl_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """HDOP and satellite count at every (north, east) of ``coords_m`` x ``coords_m``.
+
+    Rows run south to north, columns west to east; the antenna is ``height_agl_m`` above
+    the terrain. HDOP is NaN where fewer than 4 satellites are seen. One sky for the whole
+    grid: across a few kilometres the satellites' directions differ by < 0.01 degree."""
+    hd = np.full((len(coords_m), len(coords_m)), np.nan)
+    count = np.zeros((len(coords_m), len(coords_m)), dtype=np.int64)
+    for i, n in enumerate(coords_m):
+        for j, e in enumerate(coords_m):
+            p = (n, e, -(field.terrain_height_m(n, e) + height_agl_m))
+            seen = sky_view(field, sky, p)
+            count[i, j] = len(seen)
+            g = dop([(s.az_rad, s.el_rad) for s in seen])
+            if g is not None:
+                hd[i, j] = g.hdop
+    return hd, count
