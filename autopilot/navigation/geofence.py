@@ -35,10 +35,10 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
 from autopilot.commander.failsafe import Action
+from autopilot.lib.polygon import point_in_polygon
 from autopilot.navigation.flight_tasks import VERTICAL_ACC_M_S2
 from autopilot.navigation.zones import Zone
 from autopilot.params.registry import ParamDef, ParamStore
-from sim.world import point_in_polygon
 
 Vec3 = tuple[float, float, float]
 

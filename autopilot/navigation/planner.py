@@ -44,11 +44,10 @@ from shapely.geometry import Point, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
 from autopilot.lib.geodesy import GeoOrigin
+from autopilot.lib.gnss_geometry import hdop_grid, map_grid
 from autopilot.msg.mission_item import MISSION_TYPE_MISSION, MissionItem
+from autopilot.navigation.nav_map import NavMap
 from autopilot.navigation.zones import Zone, polygon_zone
-from sim.gnss_constellation import Constellation
-from sim.gnss_receiver import hdop_map
-from sim.world import Scenario, World, map_grid
 
 PointNE = tuple[float, float]
 
@@ -81,14 +80,14 @@ def route_margin_m(eph_m: float, base_margin_m: float, eph_k: float) -> float:
     return base_margin_m + eph_k * max(0.0, eph_m)
 
 
-def obstacle_zones(scenario: Scenario, altitude_m: float, clearance_m: float) -> tuple[Zone, ...]:
-    """Obstacles (buildings, ridges, tree canopy) whose top is less than ``clearance_m``
-    below ``altitude_m`` (metres above home's ground), as exclusion zones: a route at that
-    altitude must go round them, not through."""
-    world = World(scenario)
+def obstacle_zones(nav_map: NavMap, altitude_m: float, clearance_m: float) -> tuple[Zone, ...]:
+    """The map's obstacles (buildings, ridges, tree canopy) whose top is less than
+    ``clearance_m`` below ``altitude_m`` (metres above home's ground), as exclusion zones:
+    a route at that altitude must go round them, not through."""
+    terrain = nav_map.field
     out: list[Zone] = []
-    for ob in scenario.obstacles:
-        top_m = world.terrain_height_m(*ob.polygon_ne_m[0]) + ob.height_m
+    for ob in nav_map.obstacles:
+        top_m = terrain.terrain_height_m(*ob.polygon_ne_m[0]) + ob.height_m
         if top_m > altitude_m - clearance_m:
             out.append(polygon_zone(f"obstacle {ob.name}", ob.polygon_ne_m, False, "obstacle"))
     return tuple(out)
@@ -155,7 +154,7 @@ class GnssCostMap:
     @classmethod
     def predict(
         cls,
-        world: World,
+        nav_map: NavMap,
         t_s: float,
         heights_m: Sequence[float],
         *,
@@ -164,19 +163,24 @@ class GnssCostMap:
         hdop_ok: float = 1.5,
         min_satellites: int = 6,
         uere_m: float = 1.0,
-        constellation: Constellation | None = None,
     ) -> GnssCostMap:
-        """The map from sim.gnss_receiver's prediction (sky at sim time ``t_s``) at each
-        height above ground; ``min_satellites`` as EKF2_REQ_NSATS, ``uere_m`` as the
-        receiver's (a degraded area's extra error is converted to HDOP with it)."""
-        coords = np.asarray(map_grid(extent_m, step_m))
+        """The stack's own prediction over its map: the almanac's sky at sim time ``t_s``
+        (seen from home, above the almanac's mask) past the map's obstacles at each height
+        above ground, with the receiver's geometry (autopilot.lib.gnss_geometry);
+        ``min_satellites`` as EKF2_REQ_NSATS, ``uere_m`` as the receiver's (a degraded
+        area's extra error is converted to HDOP with it)."""
+        grid = map_grid(extent_m, step_m)
+        coords = np.asarray(grid)
+        o = nav_map.home
+        sky = nav_map.constellation.visible_satellites(
+            o.lat_deg, o.lon_deg, o.alt_m, t_s, nav_map.almanac.mask_deg
+        )
         layers = []
         nn, ee = np.meshgrid(coords, coords, indexing="ij")
         for h in heights_m:
-            hd, count = hdop_map(world, t_s, extent_m, step_m, height_agl_m=h,
-                                 constellation=constellation)  # fmt: skip
+            hd, count = hdop_grid(nav_map.field, sky, grid, h)
             hd = np.where(count >= min_satellites, hd, np.nan)
-            for a in world.scenario.degraded_areas:
+            for a in nav_map.degraded_areas:
                 inside = shapely.contains_xy(Polygon(a.polygon_ne_m), nn, ee)
                 if a.outage or a.jamming:
                     hd = np.where(inside, np.nan, hd)
@@ -184,15 +188,15 @@ class GnssCostMap:
                     eq = np.sqrt(hd * hd + (a.extra_error_m / uere_m) ** 2)
                     hd = np.where(inside, eq, hd)
             layers.append(hd)
-        nodes = _area_corner_nodes(world.scenario, offset_m=2.0 * step_m)
+        nodes = _area_corner_nodes(nav_map, offset_m=2.0 * step_m)
         return cls(coords, coords, np.stack(layers), heights_m=heights_m, hdop_ok=hdop_ok,
                    nodes_ne=nodes)  # fmt: skip
 
 
-def _area_corner_nodes(scenario: Scenario, offset_m: float) -> list[PointNE]:
+def _area_corner_nodes(nav_map: NavMap, offset_m: float) -> list[PointNE]:
     """Corners of degraded areas and obstacle footprints grown by ``offset_m`` (mitred)."""
-    polys = [a.polygon_ne_m for a in scenario.degraded_areas]
-    polys += [o.polygon_ne_m for o in scenario.obstacles]
+    polys = [a.polygon_ne_m for a in nav_map.degraded_areas]
+    polys += [o.polygon_ne_m for o in nav_map.obstacles]
     out: list[PointNE] = []
     for p in polys:
         grown = Polygon(p).buffer(offset_m, join_style="mitre", mitre_limit=2.0)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import shapely
 from shapely.geometry import Point, Polygon
@@ -18,7 +19,6 @@ from shapely.geometry.base import BaseGeometry
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MissionItem
-from sim.world import Scenario
 
 FENCE_RETURN_POINT = 5000
 FENCE_POLYGON_INCLUSION = 5001
@@ -80,7 +80,32 @@ def polygon_zone(
     return Zone(name, inclusion, Polygon([(float(n), float(e)) for n, e in vertices_ne_m]), source)
 
 
-def zones_from_scenario(scenario: Scenario) -> tuple[Zone, ...]:
+class ZoneSpec(Protocol):
+    """A zone as a world description declares it: a polygon, or a circle when it has none."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def polygon_ne_m(self) -> Sequence[tuple[float, float]] | None: ...
+    @property
+    def center_ne_m(self) -> tuple[float, float] | None: ...
+    @property
+    def radius_m(self) -> float: ...
+    @property
+    def inclusion(self) -> bool: ...
+
+
+class ZoneSource(Protocol):
+    """Anything that declares no-fly zones and geofences (a scenario, by duck typing: the
+    stack does not import the simulator)."""
+
+    @property
+    def no_fly_zones(self) -> Sequence[ZoneSpec]: ...
+    @property
+    def geofences(self) -> Sequence[ZoneSpec]: ...
+
+
+def zones_from_scenario(scenario: ZoneSource) -> tuple[Zone, ...]:
     """The world's no-fly zones (exclusion) and geofences (inclusion or exclusion), named
     as in the scenario file."""
     out: list[Zone] = []

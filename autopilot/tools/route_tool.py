@@ -43,10 +43,10 @@ from autopilot.navigation.zones import (
     Zone,
     fence_items_from_zones,
     zones_from_fence_items,
-    zones_from_scenario,
 )
+from autopilot.sitl.maps import nav_map_from_scenario
 from autopilot.sitl.qgc_plan import PlanError, load_plan, save_plan
-from sim.world import Scenario, ScenarioError, World, default_scenario, load_scenario
+from sim.world import Scenario, ScenarioError, default_scenario, load_scenario
 
 _DEFAULTS = {p.name: p.default for p in PARAMS}
 DEFAULT_ALT_M = 15.0
@@ -252,9 +252,10 @@ def run_route(args: argparse.Namespace) -> int:
         if not mission_items:
             raise ConfigError(f"--mission: {args.mission} has no mission items")
     alt = args.alt if args.alt is not None else _lowest_alt(mission_items, home)
-    fence_zones = zones_from_scenario(sc) + zones_from_fence_items(fence_items, home)
-    zones = fence_zones + obstacle_zones(sc, alt, args.margin)
-    cost = GnssCostMap.predict(World(sc), args.time, [alt], extent_m=args.map_extent,
+    nav_map = nav_map_from_scenario(sc)
+    fence_zones = nav_map.zones + zones_from_fence_items(fence_items, home)
+    zones = fence_zones + obstacle_zones(nav_map, alt, args.margin)
+    cost = GnssCostMap.predict(nav_map, args.time, [alt], extent_m=args.map_extent,
                                step_m=args.map_step, hdop_ok=args.hdop_ok,
                                min_satellites=MIN_SATELLITES)  # fmt: skip
     plan_margin = margin + DETOUR_ACCEPT_M
