@@ -41,7 +41,6 @@ from autopilot.mavlink.mission_store import MissionStore
 from autopilot.msg.commander_events import (
     ACCEPTED,
     DENIED,
-    SEV_INFO,
     SEV_WARNING,
     CommandOutcome,
     ItemReached,
@@ -49,13 +48,18 @@ from autopilot.msg.commander_events import (
     StatusText,
 )
 from autopilot.msg.estimate import Estimate
-from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MissionItem
+from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MissionItem
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
-from autopilot.navigation.fence_check import check_mission
 from autopilot.navigation.geofence import GeofenceMonitor
+from autopilot.navigation.mission_manager import (
+    ClearMission,
+    FlyMission,
+    MissionManager,
+    MissionOutput,
+    ZonesChanged,
+)
 from autopilot.navigation.mission_validation import validate_item
-from autopilot.navigation.mission_validation import validate_plan as validate_plan_items
-from autopilot.navigation.zones import Zone, zones_from_fence_items, zones_from_scenario
+from autopilot.navigation.zones import Zone
 from autopilot.params.registry import ParamStore, default_store
 from autopilot.payload.payload import (
     PAYLOAD_COMMANDS,
@@ -64,6 +68,7 @@ from autopilot.payload.payload import (
 )
 from autopilot.sitl.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjection
 from autopilot.sitl.flight_log import FlightLog
+from autopilot.sitl.maps import nav_map_from_scenario
 from autopilot.sitl.telemetry_source import VehicleTelemetry
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
 from sim.plant import PlantState, initial_state, stepper
@@ -99,13 +104,6 @@ MAV_TYPE_GCS = 6
 SEV_CRITICAL = 2
 BATTERY_REPORT_HZ = 5
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-class _MissionRefused(Exception):
-    def __init__(self, result: int, text: str) -> None:
-        super().__init__(text)
-        self.result = result
-        self.text = text
 
 
 def _fire_model(scenario: Scenario, seed: np.random.SeedSequence) -> FireModel | None:
@@ -195,13 +193,13 @@ class Vehicle:
         self.motor_fd = MotorFailureDetector(self.cascade.geometry, self.params)
         self.missions = MissionStore()
         self.geofence = GeofenceMonitor(self.params)
-        self.scenario_zones: tuple[Zone, ...] = zones_from_scenario(scenario)
-        self.geofence.set_zones(self.scenario_zones)
-        self.uploaded_mission: tuple[MissionItem, ...] = ()
-        self._plan_cache: tuple[object, tuple[Zone, ...], tuple[MissionItem, ...] | None] | None = (
-            None
+        self.nav_map = nav_map_from_scenario(
+            scenario, self.gnss_receiver.constellation, config.gnss.elevation_mask_deg
         )
-        """The mission as the ground station sent it (the executor may fly it rerouted)."""
+        """The stack's a-priori map (obstacles, zones, degraded areas, almanac)."""
+        self.mission_manager = MissionManager(config.home, self.params, self.nav_map.zones)
+        """Upload checks, fence check and reroute: link -> manager -> commander."""
+        self.geofence.set_zones(self.mission_manager.zones)
         self.payload = FirePayload(
             config.home, _fire_model(scenario, fire_seed), np.random.default_rng(camera_seed)
         )
@@ -215,7 +213,7 @@ class Vehicle:
                 self.missions,
                 self.telemetry,
                 validate_item,
-                self.validate_plan,
+                self.mission_manager.validate_plan,
                 frame_sink=frame_sink,
             )
             for _ in range(config.links)
@@ -393,6 +391,7 @@ class Vehicle:
     def receive(self, link_index: int, data: bytes, wall_us: int) -> None:
         """Feed one datagram from a link and act on what it asked for."""
         self.commander.set_peer_time(wall_us)
+        self._observe_for_missions()  # an upload's final check may plan a detour
         link = self.links[link_index]
         for ev in link.receive(data, self.clock.now_us, wall_us):
             if isinstance(ev, PeerHeartbeat):
@@ -424,16 +423,11 @@ class Vehicle:
         elif isinstance(ev, VehicleMessage):
             self.commander.on_vehicle_message(ev.msg, self.estimate, now)
         elif isinstance(ev, MissionStored):
-            if ev.mission_type == MISSION_TYPE_MISSION:
-                self._store_mission(ev.items)
-            elif ev.mission_type == MISSION_TYPE_FENCE:
-                self._refresh_zones()
+            self._observe_for_missions()
+            self._apply_mission(self.mission_manager.on_stored(ev.mission_type, ev.items))
         elif isinstance(ev, MissionCleared):
-            if ev.mission_type == MISSION_TYPE_MISSION:
-                self.uploaded_mission = ()
-                self.commander.on_mission_cleared()
-            elif ev.mission_type == MISSION_TYPE_FENCE:
-                self._refresh_zones()
+            self._observe_for_missions()
+            self._apply_mission(self.mission_manager.on_cleared(ev.mission_type))
         elif isinstance(ev, MissionSetCurrent):
             self.commander.on_mission_set_current(ev.seq)
         elif isinstance(ev, ParamChanged):
@@ -476,18 +470,17 @@ class Vehicle:
                 res = validate_item(it)
                 if res != 0:
                     raise PlanError(f"{path}: item {it.seq} (command {it.command}) refused: {res}")
+        self._observe_for_missions()
+        manager = self.mission_manager
         for mtype in sorted(plans, key=lambda t: t != MISSION_TYPE_FENCE):  # fence first
             items = plans[mtype]
             if not items:
                 continue
-            res, text = self.validate_plan(mtype, items)
+            res, text = manager.validate_plan(mtype, items)
             if res != 0:
                 raise PlanError(f"{path}: {text}")
             self.missions.replace(mtype, items)
-            if mtype == MISSION_TYPE_MISSION:
-                self._store_mission(items)
-            elif mtype == MISSION_TYPE_FENCE:
-                self._refresh_zones()
+            self._apply_mission(manager.on_stored(mtype, items))
 
     # ------------------------------------------------------- fences and plans
     @property
@@ -496,93 +489,32 @@ class Vehicle:
         fence (MAVLink fence protocol or a .plan's geoFence)."""
         return self.geofence.zones
 
-    def validate_plan(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
-        """The upload's final check: item rules, then every flown leg against the fences.
+    @property
+    def uploaded_mission(self) -> tuple[MissionItem, ...]:
+        """The mission as the ground station sent it (the executor may fly it rerouted)."""
+        return self.mission_manager.uploaded
 
-        A mission crossing a zone is refused with MAV_MISSION_DENIED naming the item and
-        the zone, unless PLN_REROUTE = 1 and the planner finds a detour for every blocked
-        leg (then it is accepted and flown rerouted, see :meth:`_store_mission`)."""
-        res, text = validate_plan_items(mission_type, items)
-        if res != 0 or mission_type != MISSION_TYPE_MISSION or not items:
-            return res, text
-        try:
-            self._plan_for(items, self.zones, remember=True)
-        except _MissionRefused as exc:
-            return exc.result, exc.text
-        return 0, ""
+    def _observe_for_missions(self) -> None:
+        """The mission manager plans from home with a margin that grows with eph."""
+        self.mission_manager.observe(self.commander.home_ned_m, self.estimate.eph_m)
 
-    def _plan_for(
-        self, items: tuple[MissionItem, ...], zones: tuple[Zone, ...], remember: bool = False
-    ) -> tuple[MissionItem, ...] | None:
-        """None when the mission is clear of the zones, else its rerouted form; raises
-        _MissionRefused when it is blocked and may not or cannot be rerouted.
-
-        An upload asks twice in a row, the final check (``remember``) and then storing it:
-        the check's answer serves the very next call if it has the same items, zones and
-        home (nothing else changes in between), so the fence check and the planner run once.
-        """
-        h = self.commander.home_ned_m
-        cached, self._plan_cache = self._plan_cache, None
-        if cached is not None and cached[1] is zones and cached[0] == (items, h):
-            return cached[2]
-        routed = self._plan_for_uncached(items, zones, h)
-        if remember:
-            self._plan_cache = ((items, h), zones, routed)
-        return routed
-
-    def _plan_for_uncached(
-        self,
-        items: tuple[MissionItem, ...],
-        zones: tuple[Zone, ...],
-        h: tuple[float, float, float],
-    ) -> tuple[MissionItem, ...] | None:
-        fc = check_mission(items, zones, self.config.home, (h[0], h[1]), self.params, h[2])
-        if fc.accepted:
-            return None
-        reroutable = all(b.kind == "leg" for b in fc.blocked_legs)
-        if self.params.get_int("PLN_REROUTE") != 1 or not reroutable:
-            raise _MissionRefused(fc.result, fc.text)
-        from autopilot.navigation.planner import NoRouteError, reroute_mission, route_margin_m
-
-        eph = self.estimate.eph_m if math.isfinite(self.estimate.eph_m) else 0.0
-        margin = route_margin_m(eph, self.params.get("PLN_MARGIN_M"), self.params.get("PLN_EPH_K"))
-        try:
-            routed = reroute_mission(
-                items, zones, self.config.home, margin_m=margin, launch_ne=(h[0], h[1])
-            )
-        except NoRouteError as exc:
-            raise _MissionRefused(fc.result, f"{fc.text}; no detour: {exc}") from None
-        again = check_mission(routed, zones, self.config.home, (h[0], h[1]), self.params, h[2])
-        if not again.accepted:
-            raise _MissionRefused(fc.result, f"{fc.text}; detour blocked: {again.text}")
-        return routed
-
-    def _store_mission(self, items: tuple[MissionItem, ...], keep_progress: bool = False) -> None:
-        """Hand an accepted mission to the commander, rerouted when a leg is blocked."""
-        self.uploaded_mission = items
-        try:
-            routed = self._plan_for(items, self.zones) if items else None
-        except _MissionRefused as exc:  # a fence that came later blocks it: keep, warn
-            self.broadcast_statustext(SEV_WARNING, exc.text)
-            routed = None
-        shown = self.commander.mission_seq_current
-        if routed is None:
-            self.commander.on_mission_stored(items)
-        else:
-            added = len(routed) - len(items)
-            self.commander.on_mission_stored(routed, items)
-            self.broadcast_statustext(
-                SEV_INFO, f"Mission: {added} detour waypoints around no-fly zones"
-            )
-        if keep_progress and 0 <= shown < len(items):
-            self.commander.on_mission_set_current(shown)
-
-    def _refresh_zones(self) -> None:
-        """A fence was stored or cleared: enforce it, and reroute the mission if needed."""
-        fence = zones_from_fence_items(self.missions.get(MISSION_TYPE_FENCE), self.config.home)
-        self.geofence.set_zones(self.scenario_zones + fence)
-        if self.uploaded_mission:
-            self._store_mission(self.uploaded_mission, keep_progress=True)
+    def _apply_mission(self, outputs: list[MissionOutput]) -> None:
+        """The mission manager's outputs, in order, to the commander, geofence and links."""
+        for out in outputs:
+            if isinstance(out, FlyMission):
+                shown = self.commander.mission_seq_current
+                if out.rerouted:
+                    self.commander.on_mission_stored(out.items, out.uploaded)
+                else:
+                    self.commander.on_mission_stored(out.items)
+                if out.keep_progress and 0 <= shown < len(out.uploaded):
+                    self.commander.on_mission_set_current(shown)
+            elif isinstance(out, ClearMission):
+                self.commander.on_mission_cleared()
+            elif isinstance(out, ZonesChanged):
+                self.geofence.set_zones(out.zones)
+            else:
+                self.broadcast_statustext(out.severity, out.text)
 
     def _flush_payload(self) -> None:
         """Payload reports -> CAMERA_IMAGE_CAPTURED from the camera component (and a
