@@ -22,10 +22,11 @@ from autopilot.navigation.mission_manager import (
     ClearMission,
     FlyMission,
     MissionManager,
+    MissionOutput,
     ZonesChanged,
 )
 from autopilot.navigation.planner import DETOUR_ACCEPT_M, mission_path_ne
-from autopilot.navigation.zones import circle_zone, fence_items_from_zones
+from autopilot.navigation.zones import Zone, circle_zone, fence_items_from_zones
 from autopilot.params.registry import default_store
 
 ORIGIN = GeoOrigin(47.397742, 8.545594, 488.0)
@@ -48,7 +49,7 @@ CLEAR = mission((50.0, 0.0))
 CROSSING = mission((-100.0, 100.0), (-400.0, 400.0))  # item 1 -> 2 through the helipad
 
 
-def manager(reroute: bool = False, zones: tuple = (HELIPAD,)) -> MissionManager:
+def manager(reroute: bool = False, zones: tuple[Zone, ...] = (HELIPAD,)) -> MissionManager:
     p = default_store()
     p.set("PLN_REROUTE", 1 if reroute else 0)
     m = MissionManager(ORIGIN, p, zones)
@@ -56,7 +57,9 @@ def manager(reroute: bool = False, zones: tuple = (HELIPAD,)) -> MissionManager:
     return m
 
 
-def upload(m: MissionManager, items: tuple[MissionItem, ...]) -> tuple[int, str, list]:
+def upload(
+    m: MissionManager, items: tuple[MissionItem, ...]
+) -> tuple[int, str, list[MissionOutput]]:
     """As the link does: the final check, and only an accepted plan is stored."""
     res, text = m.validate_plan(MISSION_TYPE_MISSION, items)
     return res, text, m.on_stored(MISSION_TYPE_MISSION, items) if res == 0 else []

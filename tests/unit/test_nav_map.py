@@ -5,6 +5,8 @@ autopilot.lib.gnss_geometry), so prediction and simulation agree point for point
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -79,3 +81,16 @@ def test_obstacle_field_of_the_map_blocks_the_same_rays_as_the_world() -> None:
         p = (float(rng.uniform(-300, 300)), float(rng.uniform(-300, 300)), -2.0)
         az, el = float(rng.uniform(0, 2 * math.pi)), float(rng.uniform(0.05, 1.5))
         assert nav.field.ray_obstruction(p, az, el) == w.ray_obstruction(p, az, el)
+
+
+def test_navigation_imports_nothing_from_the_simulator() -> None:
+    # in a fresh interpreter, so modules other tests loaded do not hide a transitive import
+    code = (
+        "import importlib, pkgutil, sys\n"
+        "import autopilot.navigation as n\n"
+        "for m in pkgutil.iter_modules(n.__path__):\n"
+        "    importlib.import_module('autopilot.navigation.' + m.name)\n"
+        "print(sorted(k for k in sys.modules if k == 'sim' or k.startswith('sim.')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
