@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autopilot.commander.commander import _OnboardTrajectory
+from autopilot.commander.onboard_trajectory import OnboardTrajectory as _OnboardTrajectory
 from autopilot.navigation.trajectory import (
     THESIS_CASES,
     THESIS_DURATION_S,
