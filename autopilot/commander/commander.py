@@ -4,21 +4,14 @@ Called at 50 Hz with the estimate; answers MAV_CMD requests with a :class:`Comma
 and produces the :class:`Setpoint` the control cascade flies. Mode semantics, command
 results and texts follow PX4 (``src/modules/commander``, ``navigator``, flight tasks).
 
-:class:`Commander` is the one public class: it holds the vehicle's state machine (armed,
-the mode and the switch between modes, the outbox of texts) and owns one collaborator
-per concern, each with its own state:
-
-- ``commands`` (commands.py): COMMAND_LONG/INT dispatch, one handler per MAV_CMD;
-- ``failsafes`` (failsafe_glue.py): battery, data-link, offboard/manual-link, position
-  and geofence triggers and the mode switches they cause;
-- ``tasks`` (mode_tasks.py): what each mode flies (hold and go-to, takeoff, return,
-  land, orbit, offboard, manual) and the per-mode state;
-- ``home`` (home.py), ``follow`` (follow_glue.py), and the checks of arming.py and
-  modes.py, which only read the state.
-
-The collaborators act on the vehicle through the commander's internal operations
-(``_switch``, ``_arm``, ``_disarm``, ``_request_mode``), so that a mode is entered and
-left in one place whoever asks for it.
+:class:`Commander` is the one public class. It holds the state machine (armed, the mode
+and the one place a mode is entered and left, ``_switch``; the outbox of texts) and owns
+a collaborator per concern, each with its own state: ``commands`` (commands.py, MAV_CMD
+dispatch), ``failsafes`` (failsafe_glue.py, the triggers and the switches they cause),
+``tasks`` (mode_tasks.py, what each mode flies), ``home`` (home.py) and ``follow``
+(follow_glue.py); arming.py and modes.py hold the checks, which only read the state.
+The collaborators act on the vehicle through ``_switch``, ``_arm``, ``_disarm`` and
+``_request_mode``, so a command and a failsafe change modes the same way.
 """
 
 from __future__ import annotations
