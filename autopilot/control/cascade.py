@@ -16,24 +16,25 @@ from __future__ import annotations
 
 import math
 
+from autopilot.control import airframe_params
+from autopilot.control.airframe_params import drag_per_mass_1_s, geometry_from_store
 from autopilot.control.attitude_control import AttitudeController
 from autopilot.control.gains import PARAMS as GAIN_PARAMS
 from autopilot.control.gains import Gains
-from autopilot.control.mixer import Duties6, Mixer, MixerGeometry
+from autopilot.control.mixer import Duties6, Mixer
 from autopilot.control.position_control import PositionController
 from autopilot.control.rate_control import RateController
 from autopilot.estimation.estimator import inner_view
 from autopilot.msg.estimate import Estimate
 from autopilot.msg.setpoint import ControlMode, Setpoint
 from autopilot.params.registry import ParamStore
-from sim.vehicle_params import VehicleParams
 
 Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 _ZERO6: Duties6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 _IDLE = ControlMode.IDLE
 _RATES = ControlMode.RATES
-_OWN_PARAM_NAMES = frozenset(p.name for p in GAIN_PARAMS)
+_GAIN_NAMES = frozenset(p.name for p in GAIN_PARAMS) | {"MPC_THR_HOVER"}
 
 try:
     from autopilot.control import _fastinner  # type: ignore[attr-defined]
@@ -47,19 +48,19 @@ else:
 
 
 class ControlCascade:
-    """Position -> velocity -> attitude -> rate -> mixer, with PX4 parameters."""
+    """Position -> velocity -> attitude -> rate -> mixer, with PX4 parameters.
 
-    def __init__(
-        self, params: ParamStore, vehicle: VehicleParams, accelerated: bool = True
-    ) -> None:
+    Everything it knows of the airframe comes from ``params`` (CA_* rotors, HX_* motor model
+    and drag, MPC_THR_HOVER; see ``autopilot.control.airframe_params``), never the plant."""
+
+    def __init__(self, params: ParamStore, accelerated: bool = True) -> None:
         self._params = params
-        self.geometry = MixerGeometry.from_vehicle(vehicle)
-        self.mixer = Mixer(self.geometry)
-        self._thrust_max_n = self.geometry.thrust_max_n
-        self._tref = self.geometry.torque_ref_nm
         self._gains = Gains.from_store(params)
         g = self._gains
-        self.position = PositionController(g, vehicle.drag_lin_n_s_m / vehicle.mass_kg)
+        self.position = PositionController(g)
+        self._hover_estimated = False
+        self._use_hte = "MPC_USE_HTE" in params and params.get_int("MPC_USE_HTE") == 1
+        self._set_airframe()
         self.attitude = AttitudeController(g.att_p, g.yaw_weight, g.rate_max_rad_s)
         self.rate = RateController(g.rate_p, g.rate_i, g.rate_d, g.rate_int_lim, g.rate_d_cutoff_hz)
         self.armed = False
@@ -78,14 +79,66 @@ class ControlCascade:
         params.on_change(self._on_param)
 
     # --- parameters ---------------------------------------------------------------------
+    def _set_airframe(self) -> None:
+        """(Re)build the mixer and the drag feedforward from the airframe parameters."""
+        self.geometry = geometry_from_store(self._params)
+        self.mixer = Mixer(self.geometry)
+        self._thrust_max_n = self.geometry.thrust_max_n
+        self._tref = self.geometry.torque_ref_nm
+        self._drag_n_s_m = self._params.get("HX_DRAG_LIN")
+        self._update_drag()
+
+    def _update_drag(self) -> None:
+        hover = self.position.hover_thrust
+        self.position.drag_per_mass_1_s = drag_per_mass_1_s(
+            self._drag_n_s_m, hover, self._thrust_max_n
+        )
+
     def _on_param(self, name: str, value: float) -> None:
         del value
-        if name not in _OWN_PARAM_NAMES:
+        if name == "MPC_USE_HTE":
+            self._use_hte = self._params.get_int("MPC_USE_HTE") == 1
+            if not self._use_hte:
+                self._hover_estimated = False
+                self.set_hover_thrust(self._params.get("MPC_THR_HOVER"))
             return
+        if name in airframe_params.NAMES and name != "MPC_THR_HOVER":
+            self._set_airframe()
+            return
+        if name not in _GAIN_NAMES:
+            return
+        if name == "MPC_THR_HOVER":  # PX4: the parameter replaces the estimate until the
+            self._hover_estimated = False  # estimator (restarted from it) is valid again
         self._gains = g = Gains.from_store(self._params)
         self.position.set_gains(g)
         self.attitude.set_gains(g.att_p, g.yaw_weight, g.rate_max_rad_s)
         self.rate.set_gains(g.rate_p, g.rate_i, g.rate_d, g.rate_int_lim, g.rate_d_cutoff_hz)
+        self._update_drag()
+
+    def set_hover_thrust(self, hover_thrust: float) -> None:
+        """Fly with ``hover_thrust`` (normalised) as the velocity loop's hover feedforward,
+        the vertical integrator re-scaled so that the thrust does not jump (PX4's
+        PositionControl::updateHoverThrust); the drag feedforward's mass follows it."""
+        self.position.set_hover_thrust(hover_thrust)
+        self._update_drag()
+
+    def on_hover_thrust_estimate(self, hover_thrust: float, valid: bool) -> None:
+        """The hover-thrust estimator's output, each outer tick: a valid estimate replaces
+        MPC_THR_HOVER while MPC_USE_HTE = 1 (the last valid one stays in use meanwhile)."""
+        if valid and self._use_hte:
+            self._hover_estimated = True
+            if hover_thrust != self.position.hover_thrust:
+                self.set_hover_thrust(hover_thrust)
+
+    @property
+    def hover_thrust(self) -> float:
+        """The hover thrust the velocity loop flies with (MPC_THR_HOVER or the estimate)."""
+        return self.position.hover_thrust
+
+    @property
+    def hover_thrust_estimated(self) -> bool:
+        """True once a valid hover-thrust estimate has replaced MPC_THR_HOVER."""
+        return self._hover_estimated
 
     @property
     def gains(self) -> Gains:
@@ -251,11 +304,10 @@ def _probe_agrees() -> bool:
     """Stale-build guard: a few inner steps (plain, saturated, one motor failed, RATES mode)
     through C and Python must give the same bits, else the build is not this source's."""
     from autopilot.control.gains import control_store
-    from sim.vehicle_params import DEFAULT_VEHICLE
 
     runs: list[list[str]] = []
     for accelerated in (True, False):
-        c = ControlCascade(control_store(), DEFAULT_VEHICLE, accelerated=accelerated)
+        c = ControlCascade(control_store(), accelerated=accelerated)
         out: list[str] = []
         q = (0.9, 0.1, -0.3, 0.2)
         for k, (thrust, mask) in enumerate(((0.5, 0), (0.98, 0), (0.05, 2), (0.7, 0))):

@@ -6,8 +6,8 @@ better with others; tuned in closed loop with the plant (tests/unit/test_control
 MPC_XY_P 1.2 (PX4 0.95), MPC_XY_VEL_P_ACC 3.5 (1.8), MPC_XY_VEL_I_ACC 2.0 (0.4: too slow
 against wind), MPC_Z_P 1.5 (1.0), MC_ROLL_P/MC_PITCH_P 10 (6.5), MC_PITCHRATE_P 0.2 (0.15:
 pitch has 0.64x roll's authority per unit torque over inertia), MC_YAWRATE_P 0.4 (0.2).
-MPC_VEL_I_ZONE is hexsitl's own. ``MPC_THR_HOVER`` is the vehicle's hover thrust
-m g / (6 kT Ωmax²) = 2.02 · 9.80665 / (6 · 8.54858e-6 · 880²) = 19.81 / 39.72 = 0.499.
+MPC_VEL_I_ZONE is hexsitl's own. ``MPC_THR_HOVER`` (read here into ``Gains.thr_hover``) is
+an airframe parameter, declared with the CA_* ones in ``autopilot.control.airframe_params``.
 
 Normalised torque 1 (the rate loop's output unit) is the moment with the rotors on one side
 of the axis at full thrust and the others stopped (see ``MixerGeometry.torque_ref_nm``), so
@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from autopilot.control import airframe_params, hover_thrust_estimator
 from autopilot.params.registry import ParamDef, ParamStore
 
 PARAMS: tuple[ParamDef, ...] = (
@@ -128,14 +129,6 @@ PARAMS: tuple[ParamDef, ...] = (
         89.0,
         "deg",
         "Maximum tilt in the air (thesis limit 45 deg); vertical thrust is kept first",
-    ),
-    ParamDef(
-        "MPC_THR_HOVER",
-        0.5,
-        0.1,
-        0.8,
-        "norm",
-        "Normalised collective thrust that holds the vehicle in hover",
     ),
     ParamDef(
         "MPC_THR_MIN",
@@ -309,5 +302,6 @@ class Gains:
 
 
 def control_store() -> ParamStore:
-    """A store holding only the control parameters (tests and tools that need no more)."""
-    return ParamStore(PARAMS)
+    """A store holding only the control parameters: gains, airframe and hover-thrust
+    estimator (tests and tools that need no more)."""
+    return ParamStore(PARAMS + airframe_params.PARAMS + hover_thrust_estimator.PARAMS)

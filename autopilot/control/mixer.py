@@ -6,7 +6,7 @@ Convention (THESIS_MODEL.md, body FRD, l = arm length): rotor i sits at (x_i, y_
   4 (−l√3/2, −l/2) +1        5 (0, −l) −1   6 (+l√3/2, −l/2) +1
 so rotor 2 is on the right (+y). Fw = kT ΣΩ², Mp = Σ −y_i kT Ω_i², Mq = Σ x_i kT Ω_i²,
 Mr = kQ Σ spin_i Ω_i². The geometry is the airframe the autopilot is *configured* with
-(like PX4's CA_ROTOR* params), built from a VehicleParams, not read from the plant.
+(PX4's CA_ROTOR* params, ``autopilot.control.airframe_params``), never read from the plant.
 
 Allocation works in u_i = Ω_i² / Ω_avail², where Ω_avail is the fastest a rotor can turn at
 the measured battery voltage (full duty), so saturation is judged against what the motors
@@ -24,8 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.vehicle_params import VehicleParams
-
 Duties6 = tuple[float, float, float, float, float, float]
 _SQRT3_2 = math.sqrt(3.0) / 2.0
 N_ROTORS = 6
@@ -34,18 +32,29 @@ ALL_MASKS = 1 << N_ROTORS
 
 @dataclass(frozen=True, slots=True)
 class MixerGeometry:
-    """Rotor layout and propulsion constants of the configured airframe (SI units)."""
+    """Rotor layout and propulsion constants of the configured airframe (SI units), as the
+    CA_* parameters give them (``autopilot.control.airframe_params.geometry_from_store``).
+
+    Per rotor: position, signed moment coefficient km = ±kQ/kT (+: CCW, yaws the body +z) and
+    CT, its thrust at Ω = ``max_rotor_rad_s``. The steady-state motor model (one for all six
+    ESCs) loads the motor with the mean rotor's kQ."""
 
     rotor_x_m: tuple[float, ...]
     rotor_y_m: tuple[float, ...]
-    spin: tuple[float, ...]
-    kt_n_s2: float
-    kq_nm_s2: float
+    rotor_km: tuple[float, ...]
+    rotor_ct_n: tuple[float, ...]
     max_rotor_rad_s: float
     motor_resistance_ohm: float
     motor_kv_v_s: float
     motor_kt_nm_a: float
     nominal_voltage_v: float = 16.8
+
+    def __post_init__(self) -> None:
+        for name in ("rotor_x_m", "rotor_y_m", "rotor_km", "rotor_ct_n"):
+            if len(getattr(self, name)) != N_ROTORS:
+                raise ValueError(f"MixerGeometry.{name} needs {N_ROTORS} values")
+        if not all(ct > 0.0 for ct in self.rotor_ct_n):
+            raise ValueError("MixerGeometry.rotor_ct_n must be > 0")
 
     @classmethod
     def hexacopter(
@@ -62,12 +71,13 @@ class MixerGeometry:
         """The thesis's hexacopter layout (table above) for an arm length ``l``."""
         a = arm_length_m
         s = a * _SQRT3_2
+        km = kq_nm_s2 / kt_n_s2
+        ct = kt_n_s2 * max_rotor_rad_s**2
         return cls(
             rotor_x_m=(s, 0.0, -s, -s, 0.0, s),
             rotor_y_m=(a / 2.0, a, a / 2.0, -a / 2.0, -a, -a / 2.0),
-            spin=(-1.0, 1.0, -1.0, 1.0, -1.0, 1.0),
-            kt_n_s2=kt_n_s2,
-            kq_nm_s2=kq_nm_s2,
+            rotor_km=tuple(sp * km for sp in (-1.0, 1.0, -1.0, 1.0, -1.0, 1.0)),
+            rotor_ct_n=(ct,) * N_ROTORS,
             max_rotor_rad_s=max_rotor_rad_s,
             motor_resistance_ohm=motor_resistance_ohm,
             motor_kv_v_s=motor_kv_v_s,
@@ -75,60 +85,66 @@ class MixerGeometry:
             nominal_voltage_v=nominal_voltage_v,
         )
 
-    @classmethod
-    def from_vehicle(cls, p: VehicleParams) -> MixerGeometry:
-        v_nom = p.battery.full_v
-        return cls.hexacopter(
-            arm_length_m=p.arm_length_m,
-            kt_n_s2=p.kt_n_s2,
-            kq_nm_s2=p.kq_nm_s2,
-            max_rotor_rad_s=p.max_rotor_rad_s,
-            motor_resistance_ohm=p.motor_resistance_ohm,
-            motor_kv_v_s=p.motor_kv_v_s,
-            motor_kt_nm_a=p.motor_kt_nm_a,
-            nominal_voltage_v=v_nom,
-        )
-
     # --- derived quantities -------------------------------------------------------------
     @property
+    def spin(self) -> tuple[float, ...]:
+        """+1 for a CCW rotor (km > 0), -1 for CW."""
+        return tuple(1.0 if km > 0.0 else -1.0 for km in self.rotor_km)
+
+    @property
+    def rotor_kt_n_s2(self) -> tuple[float, ...]:
+        """kT_i = CT_i / Ωmax² (N per (rad/s)²)."""
+        w2 = self.max_rotor_rad_s**2
+        return tuple(ct / w2 for ct in self.rotor_ct_n)
+
+    @property
+    def kt_n_s2(self) -> float:
+        """The mean rotor's thrust coefficient kT."""
+        return sum(self.rotor_kt_n_s2) / N_ROTORS
+
+    @property
+    def kq_nm_s2(self) -> float:
+        """The mean rotor's torque coefficient kQ = |km| kT (the motor model's load)."""
+        return (
+            sum(abs(km) * kt for km, kt in zip(self.rotor_km, self.rotor_kt_n_s2, strict=True))
+            / N_ROTORS
+        )
+
+    @property
     def rotor_thrust_max_n(self) -> float:
-        return self.kt_n_s2 * self.max_rotor_rad_s**2
+        """The mean rotor's thrust at full command."""
+        return sum(self.rotor_ct_n) / N_ROTORS
 
     @property
     def thrust_max_n(self) -> float:
         """Collective thrust with every rotor at max speed: normalised thrust 1."""
-        return N_ROTORS * self.rotor_thrust_max_n
+        return sum(self.rotor_ct_n)
 
     @property
     def torque_ref_nm(self) -> tuple[float, float, float]:
         """Moments that normalised torque 1 stands for: one half of the rotors (by the sign
         of their lever arm) at full thrust, the other half stopped."""
-        tmax = self.rotor_thrust_max_n
-        qmax = self.kq_nm_s2 * self.max_rotor_rad_s**2
-        roll = tmax * sum(abs(y) for y in self.rotor_y_m) / 2.0
-        pitch = tmax * sum(abs(x) for x in self.rotor_x_m) / 2.0
-        yaw = qmax * sum(abs(s) for s in self.spin) / 2.0
+        ct = self.rotor_ct_n
+        roll = sum(abs(y) * t for y, t in zip(self.rotor_y_m, ct, strict=True)) / 2.0
+        pitch = sum(abs(x) * t for x, t in zip(self.rotor_x_m, ct, strict=True)) / 2.0
+        yaw = sum(abs(km) * t for km, t in zip(self.rotor_km, ct, strict=True)) / 2.0
         return (roll, pitch, yaw)
 
     def effectiveness(self) -> np.ndarray:
-        """Eq. 2.36 as a 4×6 matrix B: (Fw, Mp, Mq, Mr) = B Ω²."""
-        kt, kq = self.kt_n_s2, self.kq_nm_s2
+        """Eq. 2.36 per rotor as a 4×6 matrix B: (Fw, Mp, Mq, Mr) = B Ω²."""
+        kt = self.rotor_kt_n_s2
         return np.array(
             [
-                [kt] * N_ROTORS,
-                [-y * kt for y in self.rotor_y_m],
-                [x * kt for x in self.rotor_x_m],
-                [s * kq for s in self.spin],
+                list(kt),
+                [-y * k for y, k in zip(self.rotor_y_m, kt, strict=True)],
+                [x * k for x, k in zip(self.rotor_x_m, kt, strict=True)],
+                [m * k for m, k in zip(self.rotor_km, kt, strict=True)],
             ]
         )
 
     def forward(self, omega_sq: tuple[float, ...]) -> tuple[float, float, float, float]:
         """Eq. 2.36: (Fw N, Mp, Mq, Mr N·m) produced by rotor speeds squared."""
-        kt, kq = self.kt_n_s2, self.kq_nm_s2
-        fw = kt * sum(omega_sq)
-        mp = kt * sum(-y * w for y, w in zip(self.rotor_y_m, omega_sq, strict=True))
-        mq = kt * sum(x * w for x, w in zip(self.rotor_x_m, omega_sq, strict=True))
-        mr = kq * sum(s * w for s, w in zip(self.spin, omega_sq, strict=True))
+        fw, mp, mq, mr = (float(v) for v in self.effectiveness() @ np.asarray(omega_sq))
         return (fw, mp, mq, mr)
 
     def omega_at_full_duty(self, battery_voltage_v: float) -> float:

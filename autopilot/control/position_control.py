@@ -11,7 +11,8 @@ attitude target + collective thrust (thesis eq. 3.2–3.15, in PX4's thrust-vect
   the horizontal feedback (P, D) by MPC_ACC_HOR_MAX, while the feedforward, the drag
   compensation and the integrator's trim pass, bounded only by the tilt limit (PX4 limits
   a trajectory's acceleration in the generator, upstream, not here).
-* acceleration -> thrust: normalised thrust vector t = (a − g e_z)·THR_HOVER/g. The vertical
+* acceleration -> thrust: normalised thrust vector t = (a − g e_z)·T_h/g, T_h = MPC_THR_HOVER
+  or, once valid, the hover-thrust estimate (MPC_USE_HTE, hover_thrust_estimator). The vertical
   part is clamped to [THR_MIN, THR_MAX] first; the horizontal part then gets what is left
   within the tilt limit MPC_TILTMAX_AIR (|t_xy| ≤ t_up tan θmax) and within THR_MAX, so a
   tilt-limited vehicle keeps its altitude rather than its lateral acceleration.
@@ -106,11 +107,15 @@ class PositionController:
     ``thrust_ned`` (normalised vector), ``vel_sp``, ``acc_sp``, ``yaw_sp``, ``yaw_rate_ff``.
 
     ``drag_lead_s`` (set from the attitude gains) is how far ahead the drag compensation's
-    velocity is taken along the acceleration feedforward."""
+    velocity is taken along the acceleration feedforward. ``drag_per_mass_1_s`` is the
+    configured airframe's linear drag over its mass; ``hover_thrust`` the thrust that holds
+    it in hover (MPC_THR_HOVER until :meth:`set_hover_thrust` gives an estimate)."""
 
     def __init__(self, gains: Gains, drag_per_mass_1_s: float = 0.0) -> None:
         self._g = gains
-        self._drag = drag_per_mass_1_s
+        self.drag_per_mass_1_s = drag_per_mass_1_s
+        self.hover_thrust = gains.thr_hover
+        self._param_hover = gains.thr_hover
         self._pid_x = PID(0.0)
         self._pid_y = PID(0.0)
         self._pid_z = PID(0.0)
@@ -126,6 +131,9 @@ class PositionController:
 
     def set_gains(self, g: Gains) -> None:
         self._g = g
+        if g.thr_hover != self._param_hover:  # MPC_THR_HOVER changed: it replaces the estimate
+            self._param_hover = g.thr_hover
+            self.set_hover_thrust(g.thr_hover)
         for pid, kp, ki, kd in (
             (self._pid_x, g.xy_vel_p, g.xy_vel_i, g.xy_vel_d),
             (self._pid_y, g.xy_vel_p, g.xy_vel_i, g.xy_vel_d),
@@ -137,6 +145,22 @@ class PositionController:
         self._pid_x.integral_limit = self._pid_y.integral_limit = GRAVITY_M_S2
         self._pid_z.integral_limit = GRAVITY_M_S2
         self.drag_lead_s = attitude_lag_s(g.att_p[0], g.att_p[1])
+
+    def set_hover_thrust(self, hover_thrust: float) -> None:
+        """Fly with a new hover thrust without a thrust step (PX4's updateHoverThrust).
+
+        Vertical thrust is t_up = (g − a_z) T_h / g (NED, a_z down); keeping it while T_h
+        becomes T_h' needs a_z' = (a_z − g) T_h / T_h' + g, so a_z' − a_z goes into the
+        vertical integrator."""
+        if not hover_thrust > 0.0:
+            raise ValueError(f"hover thrust must be > 0, got {hover_thrust!r}")
+        previous = self.hover_thrust
+        self.hover_thrust = hover_thrust
+        az = self.acc_sp[2]
+        pid = self._pid_z
+        lim = pid.integral_limit
+        i = pid.integral + (az - GRAVITY_M_S2) * previous / hover_thrust + GRAVITY_M_S2 - az
+        pid.integral = -lim if i < -lim else (lim if i > lim else i)
 
     def reset(self, yaw_rad: float = math.nan) -> None:
         """Clear integrators and history; hold ``yaw_rad`` (NaN: the next measured yaw)."""
@@ -202,7 +226,7 @@ class PositionController:
         az = self._pid_z.update(ez, vel[2], dt_s, self._lim_z, ez * ez > zone * zone)
         # air friction of the configured airframe (thesis eq. 2.29, F = -aT V) at the wanted
         # velocity: without it a curved path at speed lags by drag / (Kp Kv) metres
-        c = self._drag
+        c = self.drag_per_mass_1_s
         az += c * vz  # collective thrust: no attitude lag, no horizontal limit
         if acc_only_xy:
             fbx = fby = ix = iy = dffx = dffy = 0.0
@@ -247,7 +271,7 @@ class PositionController:
         self.acc_sp = (ax, ay, az)
 
         # --- acceleration -> thrust vector (vertical first) -----------------------------
-        scale = g.thr_hover / GRAVITY_M_S2
+        scale = self.hover_thrust / GRAVITY_M_S2
         tx = ax * scale
         ty = ay * scale
         t_up = (GRAVITY_M_S2 - az) * scale

@@ -9,6 +9,8 @@ from autopilot.params.registry import ParamDef
 # Modules that own parameters. Each exposes ``PARAMS: tuple[ParamDef, ...]``.
 PARAM_MODULES: tuple[str, ...] = (
     "autopilot.control.gains",
+    "autopilot.control.airframe_params",
+    "autopilot.control.hover_thrust_estimator",
     "autopilot.commander.params",
     "autopilot.navigation.mission_params",
     "autopilot.params.system",

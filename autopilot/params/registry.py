@@ -137,10 +137,19 @@ class ParamStore:
                     pairs.append((name, float(val)))
                 except ValueError:
                     raise ParamError(f"{path}:{lineno}: {name}: {val!r} is not a number") from None
+        self.set_many(pairs, str(path))
+
+    def set_many(self, pairs: Iterable[tuple[str, float]], source: str) -> None:
+        """Set every (name, value), all checked first so that a bad one changes nothing;
+        errors name ``source`` (a file, a table in one)."""
+        pairs = list(pairs)
         for name, v in pairs:
-            d = self.definition(name)
+            try:
+                d = self.definition(name)
+            except ParamError as exc:
+                raise ParamError(f"{source}: {exc}") from None
             if not (d.min <= v <= d.max) or not math.isfinite(v):
-                raise ParamError(f"{path}: {name}: value {v:g} outside [{d.min:g}, {d.max:g}]")
+                raise ParamError(f"{source}: {name}: value {v:g} outside [{d.min:g}, {d.max:g}]")
         for name, v in pairs:
             self.set(name, v)
 

@@ -63,7 +63,13 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
         help="run seed; every random process spawns from SeedSequence([seed, scenario seed])",
     )
     p.add_argument("--params", type=Path, default=None, help="parameter file (TOML or NAME VALUE)")
-    p.add_argument("--vehicle", type=Path, default=None, help="vehicle parameter TOML file")
+    p.add_argument(
+        "--vehicle",
+        type=Path,
+        default=None,
+        help="plant TOML file (keys of sim/default_vehicle.toml); an optional [params] table"
+        " configures the stack for it, else the stack keeps its own airframe parameters",
+    )
     p.add_argument("--mission", type=Path, default=None, help="QGC .plan to preload")
     p.add_argument("--log-dir", type=Path, default=None, help="write flight.tlog and flight log")
     p.add_argument("--exit-after", type=float, default=None, metavar="S", help="stop after S sim s")
@@ -159,8 +165,9 @@ def _register(
 
 def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from autopilot.params.registry import ParamError, default_store
+    from autopilot.sitl.airframe import load_vehicle_file
     from autopilot.sitl.vehicle import Vehicle, VehicleConfig
-    from sim.vehicle_params import DEFAULT_VEHICLE, load_vehicle_params
+    from sim.vehicle_params import DEFAULT_VEHICLE
     from sim.world import ScenarioError, default_scenario, load_scenario
 
     if args.scenario is None:
@@ -178,21 +185,22 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     if not 0 <= args.instance <= 200:
         raise ConfigError(f"--instance: {args.instance} out of range 0..200")
     store = default_store()
-    if args.params is not None:
+    vp = DEFAULT_VEHICLE
+    if args.vehicle is not None:  # the plant, and perhaps the airframe parameters for it
+        if not args.vehicle.is_file():
+            raise ConfigError(f"--vehicle: no such file {args.vehicle}")
+        try:
+            vp, vehicle_params = load_vehicle_file(args.vehicle)
+            store.set_many(vehicle_params, f"{args.vehicle} [params]")
+        except (ValueError, ParamError) as exc:
+            raise ConfigError(f"--vehicle: {exc}") from None
+    if args.params is not None:  # after the vehicle file's [params]: the user's word is last
         if not args.params.is_file():
             raise ConfigError(f"--params: no such file {args.params}")
         try:
             store.load_file(args.params)
         except ParamError as exc:
             raise ConfigError(f"--params: {exc}") from None
-    vp = DEFAULT_VEHICLE
-    if args.vehicle is not None:
-        if not args.vehicle.is_file():
-            raise ConfigError(f"--vehicle: no such file {args.vehicle}")
-        try:
-            vp = load_vehicle_params(args.vehicle)
-        except ValueError as exc:
-            raise ConfigError(f"--vehicle: {exc}") from None
     cfg = VehicleConfig(
         instance=args.instance,
         home=home,

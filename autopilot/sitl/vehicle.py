@@ -21,7 +21,9 @@ import numpy as np
 
 from autopilot.commander.commander import Commander
 from autopilot.commander.motor_failure_detector import MotorFailureDetector
+from autopilot.control.airframe_params import configured_drag_per_mass_1_s
 from autopilot.control.cascade import ControlCascade
+from autopilot.control.hover_thrust_estimator import HoverThrustEstimator
 from autopilot.estimation.ekf import Ekf, EkfParams
 from autopilot.estimation.estimator import DragWindEstimator, NavEstimator
 from autopilot.lib.clock import US_PER_S, RateDivider, SimClock
@@ -187,10 +189,11 @@ class Vehicle:
             Ekf(EkfParams.from_params(self.params.get), config.home, self.plant.pos_ned_m),
             use_truth=self.params.get_int("SYS_EST_TRUTH") == 1,
         )
-        vp = config.vehicle
-        self.wind_estimator = DragWindEstimator(vp.drag_lin_n_s_m / vp.mass_kg)
+        # the configured airframe's drag over mass (parameters, not the plant's truth)
+        self.wind_estimator = DragWindEstimator(configured_drag_per_mass_1_s(self.params))
         self.commander = Commander(self.params, config.home)
-        self.cascade = ControlCascade(self.params, config.vehicle)
+        self.cascade = ControlCascade(self.params)
+        self.hover_thrust_estimator = HoverThrustEstimator(self.params)
         self.failures = FailureInjection(self.params, config.seed)
         self.motor_fd = MotorFailureDetector(self.cascade.geometry, self.params)
         self.missions = MissionStore()
@@ -321,6 +324,12 @@ class Vehicle:
         self.cascade.armed = self.commander.armed
         if self.commander.armed != was_armed or self.commander.custom_mode != was_mode:
             self._announce_state(now)  # a failsafe's mode change reaches clients at once
+        hte = self.hover_thrust_estimator
+        if not self.commander.armed:
+            hte.reset()  # each flight starts from MPC_THR_HOVER (the cascade keeps the last)
+        # the collective of the last tick made this tick's acceleration
+        hte.update(est, self.cascade.thrust_target, airborne, now, 1.0 / OUTER_RATE_HZ)
+        self.cascade.on_hover_thrust_estimate(hte.hover_thrust, hte.valid)
         self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
         if self._wind_div.due(now):
             self.wind_estimator.update(

@@ -32,8 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from autopilot.control.mixer import Mixer, MixerGeometry
+from autopilot.control.mixer import Mixer
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
+from autopilot.sitl.airframe import configured_geometry
 from sim.battery import open_circuit_voltage_v
 from sim.rigid_body import body_constants, body_derivative
 from sim.rotors import (
@@ -226,7 +227,7 @@ def mixer_duty_gain(p: VehicleParams, hp: HoverPoint | None = None) -> np.ndarra
     """∂duty/∂u (6×3) of the real mixer at hover for the normalised (roll, pitch, yaw)
     torque commands, by central differences of ``Mixer.mix`` at the hover voltage."""
     hp = hp if hp is not None else hover_point(p)
-    geom = MixerGeometry.from_vehicle(p)
+    geom = configured_geometry(p)
     mixer = Mixer(geom)
     ref = geom.torque_ref_nm
     thrust = p.mass_kg * GRAVITY_M_S2
@@ -336,7 +337,7 @@ def axis_plants(p: VehicleParams, hp: HoverPoint | None = None) -> dict[str, Axi
     dd/dΩ = (2 R kQ Ω_h/Kt + Kv)/V_b, and the product a_V τ (2 R kQ Ω_h/Kt + Kv) is 1
     (τ = J_P/(Kt Kv/R + 2 kQ Ω_h)): the motor lag is the only dynamics between them."""
     hp = hp if hp is not None else hover_point(p)
-    geom = MixerGeometry.from_vehicle(p)
+    geom = configured_geometry(p)
     a_v, _, _ = motor_ode_coefficients(p)
     w0 = hp.rotor_rad_s
     dd_dw = (

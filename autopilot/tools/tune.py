@@ -35,6 +35,7 @@ from autopilot.lib.config_error import ConfigError
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
 from autopilot.msg.setpoint import ControlMode
 from autopilot.params.registry import ParamError, ParamStore, default_store
+from autopilot.sitl.airframe import configure_airframe
 from autopilot.tools.linear_model import AXES, LOOP_DT_S, AxisPlant, axis_plants
 from autopilot.tools.loop_analysis import (
     AxisGains,
@@ -324,6 +325,7 @@ def verify(
         if name in ps:
             ps.set(name, base.get(name))
     ps.set("SYS_EST_TRUTH", 1)
+    configure_airframe(ps, vehicle)  # the stack configured for the plant being tuned
     ob = _Offboard(ps, vehicle)
     v = ob.v
     v.run_for(0.5)

@@ -15,6 +15,7 @@ from autopilot.lib.rotation import euler_from_quat
 from autopilot.msg.estimate import Estimate
 from autopilot.msg.setpoint import IDLE, ControlMode, Setpoint
 from autopilot.params.registry import ParamStore
+from autopilot.sitl.airframe import configure_airframe
 from sim.plant import PlantState, initial_state, step
 from sim.vehicle_params import DEFAULT_VEHICLE as P
 from sim.vehicle_params import hover_rotor_speed_rad_s
@@ -66,7 +67,7 @@ def fly(
     wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> list[Sample]:
     s = state if state is not None else _hovering_at(-10.0)
-    c = ControlCascade(params or control_store(), P)
+    c = ControlCascade(params or configure_airframe(control_store(), P))
     c.armed = True
     c.failed_motor_mask = failed_motor_mask
     out: list[Sample] = []

@@ -8,12 +8,15 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.control.mixer import Mixer, MixerGeometry
+from autopilot.control.airframe_params import geometry_from_store
+from autopilot.control.gains import control_store
+from autopilot.control.mixer import Mixer
+from autopilot.sitl.airframe import configure_airframe
 from sim.rotors import steady_rotor_speed_rad_s
 from sim.vehicle_params import DEFAULT_VEHICLE as P
 from sim.vehicle_params import GRAVITY_M_S2
 
-GEOM = MixerGeometry.from_vehicle(P)
+GEOM = geometry_from_store(configure_airframe(control_store(), P))
 V_FULL = 16.8  # 4S pack at full charge; duty 1 could reach ~950 rad/s > Ωmax = 880
 TMAX = GEOM.thrust_max_n
 REF = GEOM.torque_ref_nm

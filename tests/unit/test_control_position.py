@@ -38,7 +38,7 @@ def _tilt_deg(q: tuple[float, float, float, float]) -> float:
 def test_at_the_setpoint_thrust_is_hover_and_level() -> None:
     pc = PositionController(_gains())
     pc.update(HOLD_AT, STILL, 0.5, Setpoint(ControlMode.POSITION, HOLD_AT, yaw_rad=0.5), 0.02)
-    assert pc.thrust == pytest.approx(0.5)  # MPC_THR_HOVER
+    assert pc.thrust == pytest.approx(0.4987)  # MPC_THR_HOVER (m g / Σ CT, airframe_params)
     assert pc.quat_sp == pytest.approx((math.cos(0.25), 0.0, 0.0, math.sin(0.25)))
 
 
@@ -91,8 +91,8 @@ def test_tilt_limited_to_45_deg_keeping_vertical_thrust() -> None:
     pc.update(HOLD_AT, STILL, 0.0, sp, 0.02)
     # wanted 1.8 * 12 = 21.6 m/s^2 > g tan 45°: clipped at exactly 45°, vertical = hover
     assert _tilt_deg(pc.quat_sp) == pytest.approx(45.0)
-    assert -pc.thrust_ned[2] == pytest.approx(0.5)
-    assert pc.thrust == pytest.approx(0.5 * math.sqrt(2.0))
+    assert -pc.thrust_ned[2] == pytest.approx(0.4987)  # MPC_THR_HOVER
+    assert pc.thrust == pytest.approx(0.4987 * math.sqrt(2.0))
 
 
 @given(

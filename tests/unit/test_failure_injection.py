@@ -12,10 +12,12 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.commander.motor_failure_detector import MotorFailureDetector
-from autopilot.control.mixer import MixerGeometry
+from autopilot.control.airframe_params import geometry_from_store
+from autopilot.control.gains import control_store
 from autopilot.mavlink.events import CommandRequest
 from autopilot.msg.commander_events import ACCEPTED, DENIED, UNSUPPORTED
 from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, BaroSample, ImuSample
+from autopilot.sitl.airframe import configure_airframe
 from autopilot.sitl.failure_injection import (
     FAILURE_UNIT_SENSOR_BARO,
     FAILURE_UNIT_SENSOR_GPS,
@@ -211,7 +213,7 @@ def test_battery_wrong_in_the_vehicle_draws_the_charge_down() -> None:
 
 
 # --- the detector on synthetic ESC telemetry ------------------------------------------------
-GEOM = MixerGeometry.from_vehicle(DEFAULT_VEHICLE)
+GEOM = geometry_from_store(configure_airframe(control_store(), DEFAULT_VEHICLE))
 V_BAT = 16.0
 
 

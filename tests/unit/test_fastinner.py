@@ -26,7 +26,6 @@ from autopilot.msg.estimate import Estimate
 from autopilot.msg.setpoint import ControlMode, Setpoint
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from autopilot.tools.bench import standard_mission
-from sim.vehicle_params import DEFAULT_VEHICLE
 
 pytestmark = pytest.mark.skipif(not cascade_mod.ACCELERATED, reason="C accelerator not built")
 
@@ -79,8 +78,8 @@ def _both(c: ControlCascade, est: Estimate, battery_v: float, dt_s: float) -> tu
 
 
 def test_the_accelerator_is_the_default_and_can_be_switched_off() -> None:
-    assert ControlCascade(control_store(), DEFAULT_VEHICLE).accelerated
-    c = ControlCascade(control_store(), DEFAULT_VEHICLE, accelerated=False)
+    assert ControlCascade(control_store()).accelerated
+    c = ControlCascade(control_store(), accelerated=False)
     assert not c.accelerated
     c.accelerated = True
     assert c.accelerated
@@ -168,7 +167,7 @@ def test_random_inputs_agree(
     # any attitude error (incl. a flipped thrust axis), rates, thrust beyond [0, 1] (collective
     # shift, roll/pitch scaling, yaw fit), any battery reading (NaN -> nominal), any set of
     # failed motors (incl. all six), integrators wound against the limits
-    c = ControlCascade(control_store(), DEFAULT_VEHICLE)
+    c = ControlCascade(control_store())
     est0 = inner_view(quat_from_euler(*rpy), rates)
     q_sp = quat_from_euler(*rpy_sp)
     sp = Setpoint(mode, quat_wxyz=q_sp, yaw_rate_rad_s=yaw_rate, rates_body_rad_s=rates_sp)
@@ -182,7 +181,7 @@ def test_random_inputs_agree(
 
 
 def _attitude_cascade(q_sp: tuple[float, float, float, float], thrust: float) -> ControlCascade:
-    c = ControlCascade(control_store(), DEFAULT_VEHICLE)
+    c = ControlCascade(control_store())
     level = inner_view((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     c.update_outer(level, Setpoint(ControlMode.ATTITUDE, quat_wxyz=q_sp, thrust=thrust), 0.02)
     return c
@@ -220,7 +219,7 @@ def test_c_sees_gain_changes_and_reset_at_once() -> None:
     q_sp = quat_from_euler(0.2, 0.0, 0.0)
     est = inner_view((1.0, 0.0, 0.0, 0.0), (0.1, 0.0, 0.0))
     store = control_store()
-    c = ControlCascade(store, DEFAULT_VEHICLE)
+    c = ControlCascade(store)
     level = inner_view((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     c.update_outer(level, Setpoint(ControlMode.ATTITUDE, quat_wxyz=q_sp, thrust=0.5), 0.02)
     for _ in range(3):
@@ -236,7 +235,7 @@ def test_c_sees_gain_changes_and_reset_at_once() -> None:
     assert c.rates_target[0] == pytest.approx(2.0 * math.sin(0.1) * 5.0, rel=1e-12)
     c.reset()
     after_reset = _both(c, est, 16.0, DT)
-    fresh = ControlCascade(store, DEFAULT_VEHICLE)
+    fresh = ControlCascade(store)
     fresh.update_outer(level, Setpoint(ControlMode.ATTITUDE, quat_wxyz=q_sp, thrust=0.5), 0.02)
     fresh.mixer.rp_scale, fresh.mixer.yaw_scale = c.mixer.rp_scale, c.mixer.yaw_scale
     assert [x.hex() for x in after_reset] == [x.hex() for x in _both(fresh, est, 16.0, DT)]

@@ -1,0 +1,227 @@
+"""Hover-thrust estimator: PX4's ``mc_hover_thrust_estimator`` (ZeroOrderHoverThrustEkf).
+
+One state, the normalised collective thrust T_h that holds the vehicle in hover, modelled as
+constant (a random walk of HTE_HT_NOISE). Measurement: the vertical acceleration (up
+positive) predicted from the vertical thrust T as a_z = g T / T_h − g, so H = −g T / T_h².
+An innovation test (gate HTE_ACC_GATE sigma) rejects outliers; when the low-passed signed
+test ratio shows a persistent offset (the hover thrust changed, a payload dropped) the state
+variance is bumped so the filter re-converges. The measurement variance is learnt from the
+residuals (2 s time constant) and inflated at high speeds (HTE_VZ_THR, HTE_VXY_THR), where
+drag and prop wash bias the vertical acceleration. The estimate is *valid* after the state
+variance and the test ratio have been small for 2 s; only then does the velocity controller
+use it instead of MPC_THR_HOVER (MPC_USE_HTE = 1), as PX4's mc_pos_control does.
+"""
+
+from __future__ import annotations
+
+import math
+
+from autopilot.msg.estimate import Estimate
+from autopilot.params.registry import ParamDef, ParamStore
+
+GRAVITY_M_S2 = 9.80665
+
+PARAMS: tuple[ParamDef, ...] = (
+    ParamDef(
+        "HTE_HT_NOISE",
+        0.0036,
+        0.0001,
+        1.0,
+        "norm/s",
+        "Hover thrust process noise (how fast the hover thrust may really change)",
+    ),
+    ParamDef(
+        "HTE_ACC_GATE",
+        3.0,
+        1.0,
+        10.0,
+        "SD",
+        "Gate size of the vertical acceleration innovation test",
+    ),
+    ParamDef(
+        "HTE_HT_ERR_INIT",
+        0.1,
+        0.0,
+        1.0,
+        "norm",
+        "Initial standard deviation of the hover thrust (around MPC_THR_HOVER)",
+    ),
+    ParamDef(
+        "HTE_VXY_THR",
+        10.0,
+        1.0,
+        20.0,
+        "m/s",
+        "Horizontal speed above which the acceleration noise is inflated",
+    ),
+    ParamDef(
+        "HTE_VZ_THR",
+        2.0,
+        1.0,
+        10.0,
+        "m/s",
+        "Vertical speed above which the acceleration noise is inflated",
+    ),
+    ParamDef(
+        "MPC_USE_HTE",
+        1,
+        0,
+        1,
+        "",
+        "Use the hover thrust estimate (once valid) instead of MPC_THR_HOVER (1 = on)",
+        is_int=True,
+    ),
+)
+
+LPF_TIME_CONSTANT_S = 1.0
+"""Low-pass of the residual and of the signed test ratio (PX4: _lpf_time_constant)."""
+NOISE_LEARNING_TIME_CONSTANT_S = 2.0
+"""Learning time of the acceleration variance (PX4: _noise_learning_time_constant)."""
+ACC_VAR_INIT_M2_S4 = 5.0
+ACC_VAR_MIN_M2_S4 = 1.0
+ACC_VAR_MAX_M2_S4 = 400.0
+HOVER_THRUST_MIN = 0.1
+HOVER_THRUST_MAX = 0.9
+VALID_VAR_MAX = 0.001
+"""The estimate may be used once its variance is below this (std 0.032)..."""
+VALID_HOLD_US = 2_000_000
+"""...continuously for this long (PX4's 2 s hysteresis); it becomes invalid at once."""
+LARGE_OFFSET_RATIO = 0.2
+BUMP_FACTOR = 1e3
+
+
+class HoverThrustEstimator:
+    """The 1-state Kalman filter; ``update`` once per outer tick, read ``hover_thrust``.
+
+    ``hover_thrust`` (normalised 0..1), ``variance``, ``valid``, and for logs and tests the
+    last ``innovation`` (m/s²), ``innovation_variance`` and ``test_ratio``."""
+
+    __slots__ = (
+        "_acc_var",
+        "_acc_var_scale",
+        "_dt_s",
+        "_gate",
+        "_init_std",
+        "_init_thrust",
+        "_process_var",
+        "_residual_lpf",
+        "_signed_ratio_lpf",
+        "_valid_since_us",
+        "_vxy_thr",
+        "_vz_thr",
+        "hover_thrust",
+        "innovation",
+        "innovation_variance",
+        "test_ratio",
+        "valid",
+        "variance",
+    )
+
+    def __init__(self, params: ParamStore) -> None:
+        self._read(params)
+        self.hover_thrust = self._init_thrust
+        self.variance = self._init_std**2
+        self._acc_var = ACC_VAR_INIT_M2_S4
+        self._acc_var_scale = 1.0
+        self._residual_lpf = 0.0
+        self._signed_ratio_lpf = 0.0
+        self._dt_s = 0.02
+        self._valid_since_us = -1
+        self.valid = False
+        self.innovation = 0.0
+        self.innovation_variance = 0.0
+        self.test_ratio = 0.0
+        params.on_change(lambda name, value: self._on_param(params, name))
+
+    def _read(self, ps: ParamStore) -> None:
+        self._process_var = ps.get("HTE_HT_NOISE") ** 2
+        self._gate = ps.get("HTE_ACC_GATE")
+        self._init_std = ps.get("HTE_HT_ERR_INIT")
+        self._init_thrust = ps.get("MPC_THR_HOVER")
+        self._vxy_thr = ps.get("HTE_VXY_THR")
+        self._vz_thr = ps.get("HTE_VZ_THR")
+
+    def _on_param(self, ps: ParamStore, name: str) -> None:
+        if name.startswith("HTE_") or name == "MPC_THR_HOVER":
+            self._read(ps)
+            if name == "MPC_THR_HOVER":  # PX4 restarts the filter from the new value
+                self.reset()
+
+    def reset(self) -> None:
+        """Start again from MPC_THR_HOVER with HTE_HT_ERR_INIT (on disarm, as PX4)."""
+        self.hover_thrust = self._init_thrust
+        self.variance = self._init_std**2
+        self._acc_var = ACC_VAR_INIT_M2_S4
+        self._residual_lpf = 0.0
+        self._signed_ratio_lpf = 0.0
+        self._valid_since_us = -1
+        self.valid = False
+
+    def update(self, est: Estimate, thrust: float, in_air: bool, now_us: int, dt_s: float) -> None:
+        """One outer tick: ``thrust`` is the collective (0..1) commanded over the last tick,
+        ``in_air`` the land detector's verdict (the filter only runs flying)."""
+        if not in_air:
+            self._valid_since_us = -1
+            self.valid = False
+            return
+        w, x, y, z = est.quat_wxyz
+        fx, fy, fz = est.accel_body_m_s2
+        # down component of the specific force in NED (third row of body->earth R)
+        f_down = 2.0 * (x * z - w * y) * fx + 2.0 * (y * z + w * x) * fy
+        f_down += (1.0 - 2.0 * (x * x + y * y)) * fz
+        acc_up = -f_down - GRAVITY_M_S2
+        thrust_up = thrust * (1.0 - 2.0 * (x * x + y * y))
+        vn, ve, vd = est.vel_ned_m_s
+        c_z = max(abs(vd) - self._vz_thr + 1.0, 1.0)
+        c_xy = max(math.hypot(vn, ve) - self._vxy_thr + 1.0, 1.0)
+        c = c_z if c_z > c_xy else c_xy
+        self._acc_var_scale = c * c
+        self.predict(dt_s)
+        self.fuse(acc_up, thrust_up)
+        ok = self.variance < VALID_VAR_MAX and self.test_ratio < 1.0
+        if not ok:
+            self._valid_since_us = -1
+            self.valid = False
+        else:
+            if self._valid_since_us < 0:
+                self._valid_since_us = now_us
+            self.valid = now_us - self._valid_since_us >= VALID_HOLD_US
+
+    def predict(self, dt_s: float) -> None:
+        """The state is constant; only its variance grows."""
+        self.variance += self._process_var * dt_s * dt_s
+        self._dt_s = dt_s
+
+    def fuse(self, acc_up_m_s2: float, thrust_up: float) -> None:
+        """One measurement: vertical acceleration (up +) under vertical thrust (up +)."""
+        th = self.hover_thrust
+        h = -GRAVITY_M_S2 * thrust_up / (th * th)
+        r = self._acc_var * self._acc_var_scale
+        p = self.variance
+        s = max(h * p * h + r, r)
+        innov = acc_up_m_s2 - (GRAVITY_M_S2 * thrust_up / th - GRAVITY_M_S2)
+        k = p * h / s
+        ratio = innov * innov / (self._gate * self._gate * s)
+        residual = innov
+        if ratio < 1.0:
+            th = min(max(th + k * innov, HOVER_THRUST_MIN), HOVER_THRUST_MAX)
+            self.hover_thrust = th
+            self.variance = min(max((1.0 - k * h) * p, 1e-10), 1.0)
+            residual = acc_up_m_s2 - (GRAVITY_M_S2 * thrust_up / th - GRAVITY_M_S2)
+        elif abs(self._signed_ratio_lpf) > LARGE_OFFSET_RATIO:
+            # rejected for a while: the hover thrust really changed, or the filter diverged
+            self.variance += BUMP_FACTOR * self._process_var * self._dt_s * self._dt_s
+        dt = self._dt_s
+        alpha = dt / (LPF_TIME_CONSTANT_S + dt)
+        signed = math.copysign(ratio, innov) if innov != 0.0 else 0.0
+        self._residual_lpf = (1.0 - alpha) * self._residual_lpf + alpha * residual
+        self._signed_ratio_lpf = (1.0 - alpha) * self._signed_ratio_lpf + alpha * min(
+            max(signed, -1.0), 1.0
+        )
+        beta = dt / (NOISE_LEARNING_TIME_CONSTANT_S + dt)
+        rb = residual - self._residual_lpf
+        acc_var = (1.0 - beta) * self._acc_var + beta * (rb * rb + h * self.variance * h)
+        self._acc_var = min(max(acc_var, ACC_VAR_MIN_M2_S4), ACC_VAR_MAX_M2_S4)
+        self.innovation = innov
+        self.innovation_variance = s
+        self.test_ratio = ratio
