@@ -328,7 +328,9 @@ class Vehicle:
         if not self.commander.armed:
             hte.reset()  # each flight starts from MPC_THR_HOVER (the cascade keeps the last)
         # the collective of the last tick made this tick's acceleration
-        hte.update(est, self.cascade.thrust_target, airborne, now, 1.0 / OUTER_RATE_HZ)
+        c = self.cascade
+        drag = c.position.drag_per_mass_1_s
+        hte.update(est, c.thrust_target, airborne, now, 1.0 / OUTER_RATE_HZ, drag)
         self.cascade.on_hover_thrust_estimate(hte.hover_thrust, hte.valid)
         self.cascade.update_outer(est, self.setpoint, 1.0 / OUTER_RATE_HZ)
         if self._wind_div.due(now):
