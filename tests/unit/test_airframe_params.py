@@ -22,6 +22,7 @@ from autopilot.sitl.airframe import (
     load_vehicle_file,
     true_hover_thrust,
 )
+from autopilot.sitl.vehicle import Vehicle
 from sim.vehicle_params import DEFAULT_VEHICLE as P
 from sim.vehicle_params import GRAVITY_M_S2, VehicleParamsError
 
@@ -145,3 +146,36 @@ def test_a_bad_params_table_changes_nothing() -> None:
         ps.set_many([("MPC_THR_HOVER", 0.95)], "v.toml [params]")  # above its 0.8 maximum
     assert ps.get("MPC_THR_HOVER") == DEFAULTS["MPC_THR_HOVER"]
     assert math.isclose(ps.get("CA_ROTOR0_CT"), DEFAULTS["CA_ROTOR0_CT"])
+
+
+def _cli_vehicle(tmp_path: Path, vehicle_text: str, params_text: str | None = None) -> Vehicle:
+    from autopilot.sitl.cli import _build_vehicle, build_parser
+
+    f = tmp_path / "plant.toml"
+    f.write_text(vehicle_text)
+    argv = ["run", "--vehicle", str(f)]
+    if params_text is not None:
+        pf = tmp_path / "user.params"
+        pf.write_text(params_text)
+        argv += ["--params", str(pf)]
+    return _build_vehicle(build_parser(argv).parse_args(argv))  # type: ignore[no-any-return]
+
+
+def test_cli_vehicle_sets_the_plant_and_its_params_table_the_stack(tmp_path: Path) -> None:
+    v = _cli_vehicle(tmp_path, "mass_kg = 2.424\n[params]\nMPC_THR_HOVER = 0.6\n")
+    assert v.config.vehicle.mass_kg == 2.424  # the plant
+    assert v.params.get("MPC_THR_HOVER") == 0.6  # the stack, configured for it
+    assert v.cascade.hover_thrust == 0.6
+    # no [params]: the stack keeps its defaults (a mis-configured vehicle)
+    v = _cli_vehicle(tmp_path, "mass_kg = 2.424\n")
+    assert v.params.get("MPC_THR_HOVER") == DEFAULTS["MPC_THR_HOVER"]
+    # --params comes after the vehicle file's table: the user's word is last
+    v = _cli_vehicle(tmp_path, "[params]\nMPC_THR_HOVER = 0.6\n", "MPC_THR_HOVER 0.55\n")
+    assert v.params.get("MPC_THR_HOVER") == 0.55
+
+
+def test_cli_vehicle_with_a_bad_params_table_stops_naming_it(tmp_path: Path) -> None:
+    from autopilot.sitl.cli import ConfigError
+
+    with pytest.raises(ConfigError, match=r"--vehicle: .*\[params\].*NOT_A_PARAM"):
+        _cli_vehicle(tmp_path, "[params]\nNOT_A_PARAM = 1\n")
