@@ -10,6 +10,9 @@ residuals (2 s time constant) and inflated at high speeds (HTE_VZ_THR, HTE_VXY_T
 drag and prop wash bias the vertical acceleration. The estimate is *valid* after the state
 variance and the test ratio have been small for 2 s; only then does the velocity controller
 use it instead of MPC_THR_HOVER (MPC_USE_HTE = 1), as PX4's mc_pos_control does.
+
+One addition to PX4's model: the configured airframe's linear drag, which this stack's
+velocity loop feeds forward, is added back to the measured acceleration (see ``update``).
 """
 
 from __future__ import annotations
@@ -99,6 +102,8 @@ class HoverThrustEstimator:
     __slots__ = (
         "_acc_var",
         "_acc_var_scale",
+        "_alpha",
+        "_beta",
         "_dt_s",
         "_gate",
         "_init_std",
@@ -125,7 +130,7 @@ class HoverThrustEstimator:
         self._acc_var_scale = 1.0
         self._residual_lpf = 0.0
         self._signed_ratio_lpf = 0.0
-        self._dt_s = 0.02
+        self._set_dt(0.02)
         self._valid_since_us = -1
         self.valid = False
         self.innovation = 0.0
@@ -185,25 +190,28 @@ class HoverThrustEstimator:
         vn, ve, vd = est.vel_ned_m_s
         acc_up = -f_down - GRAVITY_M_S2 - drag_per_mass_1_s * vd  # v_up = -vd
         thrust_up = thrust * (1.0 - 2.0 * (x * x + y * y))
-        c_z = max(abs(vd) - self._vz_thr + 1.0, 1.0)
-        c_xy = max(math.hypot(vn, ve) - self._vxy_thr + 1.0, 1.0)
-        c = c_z if c_z > c_xy else c_xy
-        self._acc_var_scale = c * c
-        self.predict(dt_s)
+        # PX4's noise scale: 1 below the speed thresholds, growing 1 per m/s above them
+        c = abs(vd) - self._vz_thr + 1.0
+        c_xy = math.hypot(vn, ve) - self._vxy_thr + 1.0
+        if c_xy > c:
+            c = c_xy
+        self._acc_var_scale = c * c if c > 1.0 else 1.0
+        if dt_s != self._dt_s:
+            self._set_dt(dt_s)
+        self.variance += self._process_var * dt_s * dt_s  # predict: the state is constant
         self.fuse(acc_up, thrust_up)
-        ok = self.variance < VALID_VAR_MAX and self.test_ratio < 1.0
-        if not ok:
-            self._valid_since_us = -1
-            self.valid = False
-        else:
+        if self.variance < VALID_VAR_MAX and self.test_ratio < 1.0:
             if self._valid_since_us < 0:
                 self._valid_since_us = now_us
             self.valid = now_us - self._valid_since_us >= VALID_HOLD_US
+        else:
+            self._valid_since_us = -1
+            self.valid = False
 
-    def predict(self, dt_s: float) -> None:
-        """The state is constant; only its variance grows."""
-        self.variance += self._process_var * dt_s * dt_s
+    def _set_dt(self, dt_s: float) -> None:
         self._dt_s = dt_s
+        self._alpha = dt_s / (LPF_TIME_CONSTANT_S + dt_s)
+        self._beta = dt_s / (NOISE_LEARNING_TIME_CONSTANT_S + dt_s)
 
     def fuse(self, acc_up_m_s2: float, thrust_up: float) -> None:
         """One measurement: vertical acceleration (up +) under vertical thrust (up +)."""
@@ -211,30 +219,40 @@ class HoverThrustEstimator:
         h = -GRAVITY_M_S2 * thrust_up / (th * th)
         r = self._acc_var * self._acc_var_scale
         p = self.variance
-        s = max(h * p * h + r, r)
+        s = h * p * h + r  # >= r: PX4's max(HPH + R, R) guards float rounding only
+        if s < r:
+            s = r
         innov = acc_up_m_s2 - (GRAVITY_M_S2 * thrust_up / th - GRAVITY_M_S2)
-        k = p * h / s
         ratio = innov * innov / (self._gate * self._gate * s)
         residual = innov
         if ratio < 1.0:
-            th = min(max(th + k * innov, HOVER_THRUST_MIN), HOVER_THRUST_MAX)
+            k = p * h / s
+            th += k * innov
+            th = HOVER_THRUST_MIN if th < HOVER_THRUST_MIN else th
+            th = HOVER_THRUST_MAX if th > HOVER_THRUST_MAX else th
             self.hover_thrust = th
-            self.variance = min(max((1.0 - k * h) * p, 1e-10), 1.0)
+            p = (1.0 - k * h) * p
+            p = 1e-10 if p < 1e-10 else (1.0 if p > 1.0 else p)
+            self.variance = p
             residual = acc_up_m_s2 - (GRAVITY_M_S2 * thrust_up / th - GRAVITY_M_S2)
         elif abs(self._signed_ratio_lpf) > LARGE_OFFSET_RATIO:
             # rejected for a while: the hover thrust really changed, or the filter diverged
-            self.variance += BUMP_FACTOR * self._process_var * self._dt_s * self._dt_s
-        dt = self._dt_s
-        alpha = dt / (LPF_TIME_CONSTANT_S + dt)
-        signed = math.copysign(ratio, innov) if innov != 0.0 else 0.0
-        self._residual_lpf = (1.0 - alpha) * self._residual_lpf + alpha * residual
-        self._signed_ratio_lpf = (1.0 - alpha) * self._signed_ratio_lpf + alpha * min(
-            max(signed, -1.0), 1.0
+            p += BUMP_FACTOR * self._process_var * self._dt_s * self._dt_s
+            self.variance = p
+        alpha = self._alpha
+        signed = ratio if innov > 0.0 else (-ratio if innov < 0.0 else 0.0)
+        signed = -1.0 if signed < -1.0 else (1.0 if signed > 1.0 else signed)
+        lpf = (1.0 - alpha) * self._residual_lpf + alpha * residual
+        self._residual_lpf = lpf
+        self._signed_ratio_lpf = (1.0 - alpha) * self._signed_ratio_lpf + alpha * signed
+        beta = self._beta
+        rb = residual - lpf
+        v = (1.0 - beta) * self._acc_var + beta * (rb * rb + h * p * h)
+        self._acc_var = (
+            ACC_VAR_MIN_M2_S4
+            if v < ACC_VAR_MIN_M2_S4
+            else (ACC_VAR_MAX_M2_S4 if v > ACC_VAR_MAX_M2_S4 else v)
         )
-        beta = dt / (NOISE_LEARNING_TIME_CONSTANT_S + dt)
-        rb = residual - self._residual_lpf
-        acc_var = (1.0 - beta) * self._acc_var + beta * (rb * rb + h * self.variance * h)
-        self._acc_var = min(max(acc_var, ACC_VAR_MIN_M2_S4), ACC_VAR_MAX_M2_S4)
         self.innovation = innov
         self.innovation_variance = s
         self.test_ratio = ratio
