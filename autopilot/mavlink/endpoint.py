@@ -77,7 +77,8 @@ class TelemetrySource(Protocol):
 
 PayloadBuilders = dict[int, tuple[Callable[[int], bytes], bytes]]
 """msg id -> (payload(sim_us), crc_extra byte): an optional fast path a telemetry source
-offers through a ``payload_builders()`` method (see VehicleTelemetry.payload_builders)."""
+offers through a ``payload_builders()`` method (see
+autopilot.mavlink.telemetry.VehicleTelemetry.payload_builders)."""
 
 
 _NEVER_US = 1 << 62

@@ -38,6 +38,7 @@ from autopilot.mavlink.events import (
     VehicleMessage,
 )
 from autopilot.mavlink.mission_store import MissionStore
+from autopilot.mavlink.telemetry import VehicleTelemetry, VibrationMonitor
 from autopilot.msg.commander_events import (
     ACCEPTED,
     DENIED,
@@ -64,7 +65,7 @@ from autopilot.payload.payload import (
 )
 from autopilot.sitl.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjection
 from autopilot.sitl.flight_log import FlightLog
-from autopilot.sitl.telemetry_source import VehicleTelemetry
+from autopilot.sitl.telemetry_adapter import StackTelemetryView
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
 from sim.plant import PlantState, initial_state, stepper
 from sim.sensors import SensorParams, SensorSuite
@@ -206,7 +207,10 @@ class Vehicle:
             config.home, _fire_model(scenario, fire_seed), np.random.default_rng(camera_seed)
         )
         self.commander.attach_fire_payload(self.payload.tracker, self.payload.gimbal)
-        self.telemetry = VehicleTelemetry(self)
+        self.vibration = VibrationMonitor(_FAST_DT_S)
+        """The stack's vibration and clipping check on every IMU sample (VIBRATION)."""
+        self._vib_push = self.vibration.push
+        self.telemetry = VehicleTelemetry(StackTelemetryView(self, self.vibration))
         self.links = [
             LinkEndpoint(
                 config.sysid,
@@ -278,6 +282,7 @@ class Vehicle:
         sensors = self.sensors
         imu = sensors.imu(s, now)
         self.imu = imu
+        self._vib_push(imu)
         estimator = self.estimator
         estimator.advance(now, imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
         fix = self.gnss_receiver.gnss(s, now)

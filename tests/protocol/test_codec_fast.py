@@ -18,7 +18,8 @@ from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.mavlink.codec import Codec, payload_packer
-from autopilot.sitl.telemetry_source import VehicleTelemetry
+from autopilot.mavlink.telemetry import VehicleTelemetry
+from autopilot.sitl.telemetry_adapter import StackTelemetryView
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from autopilot.tools.bench import standard_mission
 
@@ -93,7 +94,7 @@ def test_sequence_numbers_roll_over_like_pymavlink() -> None:
 
 def test_vehicle_telemetry_frames_like_pymavlink() -> None:
     v = Vehicle(VehicleConfig(auto_start=True, links=1))
-    tel = VehicleTelemetry(v)
+    tel = VehicleTelemetry(StackTelemetryView(v, v.vibration))
     v.run_for(3.0)  # armed, climbing: non-trivial values in every stream
     for msg_id in sorted(tel.supported()):
         msg = tel.build(msg_id, v.now_us)
