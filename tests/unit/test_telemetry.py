@@ -440,3 +440,23 @@ def test_gps_status_follows_the_vehicles_fix() -> None:
     v.run_for(0.5)
     assert v.telemetry.gps_status(v.now_us).satellites_visible == 0
     assert not _bits(v) & mav.MAV_SYS_STATUS_SENSOR_GPS
+
+
+def test_the_vehicles_view_hands_telemetry_no_simulator_object() -> None:
+    from autopilot.sitl.telemetry_adapter import StackTelemetryView
+
+    v = Vehicle(VehicleConfig(links=1))
+    v.run_for(1.0)
+    view = StackTelemetryView(v, v.vibration)
+    # every member but the battery (the plant's charge until a battery monitor plugs in,
+    # wrapped in autopilot's PlantBattery) is a flight-stack object or a message
+    names = [n for n in dir(StackTelemetryView) if not n.startswith("_")]
+    assert "battery" in names and "commander" in names and "gnss" in names
+    for name in names:
+        if name == "param":  # a number by name
+            continue
+        value = getattr(view, name)
+        if name == "estimate":
+            value = value()
+        module = type(value).__module__
+        assert module == "builtins" or module.startswith("autopilot."), (name, module)

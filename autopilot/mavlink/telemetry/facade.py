@@ -40,13 +40,13 @@ class VehicleTelemetry:
 
     def __init__(self, view: TelemetryView) -> None:
         self.view = view
-        st = self.status = StatusTelemetry(view)
-        pos = self.position = PositionTelemetry(view)
-        att = self.attitude_part = AttitudeTelemetry(view)
-        out = self.outputs = OutputTelemetry(view)
-        sen = self.sensors = SensorTelemetry(view)
-        est = self.estimator = EstimatorTelemetry(view)
-        mis = self.mission = MissionTelemetry(view)
+        st = StatusTelemetry(view)
+        pos = PositionTelemetry(view)
+        att = AttitudeTelemetry(view)
+        out = OutputTelemetry(view)
+        sen = SensorTelemetry(view)
+        est = EstimatorTelemetry(view)
+        mis = MissionTelemetry(view)
         self.heartbeat = st.heartbeat
         self.sys_status = st.sys_status
         self.extended_sys_state = st.extended_sys_state
