@@ -323,20 +323,23 @@ def _feed(mon: VibrationMonitor, accel: np.ndarray, t0_us: int = 0) -> None:
 
 
 def test_vibration_at_rest_is_the_noise_floor() -> None:
-    # the default IMU's white noise: 0.004 m/s^2/rtHz x sqrt(250 Hz) = 0.063 m/s^2 per axis
+    # the default IMU's white noise: 0.004 m/s^2/rtHz x sqrt(250 Hz) = 0.063 m/s^2 per axis;
+    # the high-pass keeps (1 - a) sqrt(1 + a / (2 - a)) = 0.914 of it (a = 0.112): 0.058,
+    # +-11 % (1 sigma) from the 2 Hz low-pass's short average of the squares
     rng = np.random.default_rng(1)
     n = 250
     accel = np.array([0.0, 0.0, -G]) + rng.normal(0.0, 0.063, (n, 3))
     mon = VibrationMonitor(DT_S)
     _feed(mon, accel)
     vib = mon.vibration_m_s2
-    assert all(0.03 < v < 0.1 for v in vib), vib  # ~ the noise sigma: no vibration
+    assert all(0.035 < v < 0.085 for v in vib), vib  # the noise floor: no vibration
     assert mon.clipping == 0
 
 
 def test_vibration_rises_with_an_injected_vibration() -> None:
     # 5 m/s^2 at 80 Hz on x (a rotor-rate vibration): RMS 5 / sqrt(2) = 3.54 m/s^2; the
-    # 5 Hz floor passes 1/sqrt(1 + (80/5)^2) = 6 % of it, so the high-pass keeps ~all of it
+    # discrete high-pass (1 - a)(1 - z^-1) / (1 - (1 - a) z^-1), a = 0.112, has gain 0.940
+    # at z = exp(j 2 pi 80 x 0.004): 3.32 m/s^2
     rng = np.random.default_rng(2)
     t = np.arange(500) * DT_S
     accel = np.array([0.0, 0.0, -G]) + rng.normal(0.0, 0.063, (500, 3))
@@ -344,7 +347,7 @@ def test_vibration_rises_with_an_injected_vibration() -> None:
     mon = VibrationMonitor(DT_S)
     _feed(mon, accel)
     vx, vy, vz = mon.vibration_m_s2
-    assert vx == pytest.approx(3.54, rel=0.15)
+    assert vx == pytest.approx(3.32, rel=0.05)
     assert vy < 0.1 and vz < 0.1  # the other axes stay at the noise floor
 
 

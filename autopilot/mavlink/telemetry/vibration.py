@@ -4,8 +4,9 @@ As ArduPilot's and PX4's vibration metrics: the specific force minus its 5 Hz lo
 (the "floor": attitude and manoeuvres) is the vibration; its square is low-passed at
 2 Hz and the square root is the RMS level per axis (m/s^2) that VIBRATION reports. At
 rest only the sensor's white noise remains: sigma = density x sqrt(rate), 0.004 x
-sqrt(250) = 0.063 m/s^2 for the default IMU (the 5 Hz floor takes out only ~2 % of that
-white power). Clipping counts the samples at the accelerometer's full scale (the stack
+sqrt(250) = 0.063 m/s^2 for the default IMU, of which the high-pass keeps
+(1 - a) sqrt(1 + a / (2 - a)) = 0.914 (a = 0.112, the floor's gain at 250 Hz): 0.058.
+Clipping counts the samples at the accelerometer's full scale (the stack
 knows its IMU's range a priori, as PX4 knows the driver's): VIBRATION's clipping_0.
 
 Cheap on the hot path: each tick only appends the sample to a one-second window
