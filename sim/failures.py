@@ -6,8 +6,9 @@ OFF means the sensor delivers nothing new (a consumer sees the sample go stale b
 gone does), STUCK repeats the last good values with fresh timestamps, GARBAGE gives
 random nonsense, WRONG adds a fixed offset. Functions here are pure (the previous sample
 and the random generator come in as arguments); :class:`FailingSensors` is the thin
-stateful wrapper the vehicle swaps in for its sensor suite while a sensor failure is
-active, so a healthy run pays nothing for this module.
+stateful wrapper swapped in for the vehicle's sensor suite once a sensor failure is
+injected (sim/fault_injector.py keeps the failures in force), so a healthy run pays
+nothing for this module.
 """
 
 from __future__ import annotations
@@ -18,19 +19,19 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from autopilot.lib.geodesy import GeoOrigin
+from autopilot.msg.fault import (  # MAVLink's FAILURE_TYPE (sim users import it from here too)
+    FAILURE_TYPE_GARBAGE,
+    FAILURE_TYPE_OFF,
+    FAILURE_TYPE_OK,
+    FAILURE_TYPE_STUCK,
+    FAILURE_TYPE_WRONG,
+)
 from autopilot.msg.sensors import GPS_FIX_TYPE_NO_FIX, BaroSample, GnssFix, ImuSample, MagSample
 from sim.gnss_receiver import GnssReceiver
 from sim.plant import PlantState
 from sim.sensors import SensorSuite, isa_altitude_m
 
 Vec3 = tuple[float, float, float]
-
-# MAVLink FAILURE_TYPE
-FAILURE_TYPE_OK = 0
-FAILURE_TYPE_OFF = 1
-FAILURE_TYPE_STUCK = 2
-FAILURE_TYPE_GARBAGE = 3
-FAILURE_TYPE_WRONG = 4
 
 GPS_WRONG_OFFSET_NED_M: Vec3 = (50.0, 50.0, 0.0)
 """Where a WRONG receiver puts the vehicle: 71 m off (far beyond any EKF gate)."""

@@ -1,11 +1,10 @@
-"""The vehicle's state estimator: the navigation EKF, or ground truth on request.
+"""The vehicle's state estimator: the navigation EKF, fed with sensor messages only.
 
 :class:`NavEstimator` is what the vehicle flies on. It feeds every IMU sample, GNSS fix,
 baro and mag sample to :class:`autopilot.estimation.ekf.Ekf` and hands out its
-:class:`~autopilot.msg.estimate.Estimate`. With SYS_EST_TRUTH = 1 (like ArduPilot's
-AHRS_EKF_TYPE = 10) the Estimate is ground truth instead (:class:`TruthAnchoredEstimator`
-with ``use_truth``: truth position, velocity and attitude, IMU rates, validity from the
-receiver's fix); the EKF keeps running so that switching back is seamless.
+:class:`~autopilot.msg.estimate.Estimate`. It takes no ground truth: SYS_EST_TRUTH = 1
+(fly on truth) is an override the composition root puts in its place
+(autopilot/sitl/truth_override.py).
 
 Speed: ``advance`` runs every fast tick and does only what must happen every tick (the
 EKF's IMU accumulation, a prediction every EKF2_PREDICT_US); the Estimate itself (~20
@@ -23,23 +22,14 @@ import math
 from dataclasses import fields
 
 from autopilot.estimation.ekf import Ekf, EkfStatus
-from autopilot.lib.rotation import euler_from_quat
 from autopilot.msg.estimate import Estimate, Quat, Vec3
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 
-# A converged EKF position error tracks the GNSS error with a long time constant;
-# 30 % of eph with a 5 s correlation time is what PX4 SITL logs show for a u-blox-like fix.
-_POS_ERR_FRACTION = 0.3
-_DRIFT_PER_TICK = 0.0008  # first-order drift toward the target error (~5 s at 250 Hz)
-
 # slot setters of the frozen dataclass: building through them skips the frozen __init__'s
-# object.__setattr__ per field (~5 us for 19 fields -> ~1.5 us)
+# object.__setattr__ per field
 _SET = {f.name: getattr(Estimate, f.name).__set__ for f in fields(Estimate)}
 _SET_QUAT = _SET["quat_wxyz"]
 _SET_RATES = _SET["rates_body_rad_s"]
-(_S_T, _S_POS, _S_VEL, _S_Q, _S_ROLL, _S_PITCH, _S_YAW, _S_RATES, _S_ACC, _S_ATT_OK, _S_LOC_OK,
- _S_GLO_OK, _S_GYRO_OK, _S_ACC_OK, _S_MAG_OK, _S_BARO_OK, _S_GPS_OK, _S_EPH,
- _S_EPV) = _SET.values()  # fmt: skip
 _new = object.__new__
 
 
@@ -53,173 +43,25 @@ def inner_view(quat_wxyz: Quat, rates_body_rad_s: Vec3) -> Estimate:
     return e
 
 
-class TruthAnchoredEstimator:
-    """Builds :class:`Estimate` from truth plus sensor data; ``use_truth`` removes the error."""
-
-    __slots__ = (
-        "_cached",
-        "_err_ned_m",
-        "_err_target_m",
-        "_fix_at",
-        "_gnss",
-        "_gnss_time_at",
-        "_gnss_time_us",
-        "_imu",
-        "_pos",
-        "_quat",
-        "_time_us",
-        "_vel",
-        "use_truth",
-    )
-
-    def __init__(self, use_truth: bool = False) -> None:
-        self.use_truth = use_truth
-        self._gnss: GnssFix | None = None
-        self._gnss_time_us = -1
-        self._err_ned_m = (0.0, 0.0, 0.0)
-        self._err_target_m = (0.0, 0.0, 0.0)
-        self._cached: Estimate | None = None
-        self._time_us = -1
-        self._imu: ImuSample | None = None
-        self._pos: Vec3 = (0.0, 0.0, 0.0)
-        self._vel: Vec3 = (0.0, 0.0, 0.0)
-        self._quat: Quat = (1.0, 0.0, 0.0, 0.0)
-        self._fix_at: GnssFix | None = None
-        self._gnss_time_at = -1
-
-    def on_gnss(
-        self,
-        fix: GnssFix,
-        truth_pos_ned_m: tuple[float, float, float],
-        fix_pos_ned_m: tuple[float, float, float],
-    ) -> None:
-        """Take a new fix: the estimate's error drifts toward a fraction of the fix error."""
-        self._gnss = fix
-        self._gnss_time_us = fix.time_us
-        if fix.fix_type >= 3:
-            k = _POS_ERR_FRACTION
-            self._err_target_m = (
-                k * (fix_pos_ned_m[0] - truth_pos_ned_m[0]),
-                k * (fix_pos_ned_m[1] - truth_pos_ned_m[1]),
-                k * (fix_pos_ned_m[2] - truth_pos_ned_m[2]),
-            )
-
-    def advance(
-        self,
-        time_us: int,
-        imu: ImuSample,
-        truth_pos_ned_m: Vec3,
-        truth_vel_ned_m_s: Vec3,
-        truth_quat_wxyz: Quat,
-    ) -> None:
-        """One control tick: drift the position error and remember the inputs; the
-        Estimate of this tick is built by :meth:`current` when someone asks for it."""
-        if self.use_truth:
-            self._pos = truth_pos_ned_m
-        else:
-            a = _DRIFT_PER_TICK
-            e = self._err_ned_m
-            t = self._err_target_m
-            e = (e[0] + a * (t[0] - e[0]), e[1] + a * (t[1] - e[1]), e[2] + a * (t[2] - e[2]))
-            self._err_ned_m = e
-            self._pos = (
-                truth_pos_ned_m[0] + e[0],
-                truth_pos_ned_m[1] + e[1],
-                truth_pos_ned_m[2] + e[2],
-            )
-        self._time_us = time_us
-        self._imu = imu
-        self._vel = truth_vel_ned_m_s
-        self._quat = truth_quat_wxyz
-        self._fix_at = self._gnss
-        self._gnss_time_at = self._gnss_time_us
-        self._cached = None
-
-    def current(self) -> Estimate:
-        """The Estimate of the last :meth:`advance` (built once, then cached)."""
-        est = self._cached
-        if est is not None:
-            return est
-        imu = self._imu
-        if imu is None:
-            raise RuntimeError("current() before the first advance()")
-        fix = self._fix_at
-        time_us = self._time_us
-        gnss_ok = fix is not None and fix.fix_type >= 3 and time_us - self._gnss_time_at < 500_000
-        quat = self._quat
-        roll, pitch, yaw = euler_from_quat(quat)
-        eph = fix.eph_m * _POS_ERR_FRACTION if fix is not None else 99.0
-        epv = fix.epv_m * _POS_ERR_FRACTION if fix is not None else 99.0
-        est = _new(Estimate)
-        _S_T(est, time_us)
-        _S_POS(est, self._pos)
-        _S_VEL(est, self._vel)
-        _S_Q(est, quat)
-        _S_ROLL(est, roll)
-        _S_PITCH(est, pitch)
-        _S_YAW(est, yaw)
-        _S_RATES(est, imu.gyro_rad_s)
-        _S_ACC(est, imu.accel_body_m_s2)
-        _S_ATT_OK(est, True)
-        _S_LOC_OK(est, gnss_ok)
-        _S_GLO_OK(est, gnss_ok)
-        _S_GYRO_OK(est, True)
-        _S_ACC_OK(est, True)
-        _S_MAG_OK(est, True)
-        _S_BARO_OK(est, True)
-        _S_GPS_OK(est, gnss_ok)
-        _S_EPH(est, max(eph, 0.01))
-        _S_EPV(est, max(epv, 0.01))
-        self._cached = est
-        return est
-
-    def update(
-        self,
-        time_us: int,
-        imu: ImuSample,
-        truth_pos_ned_m: tuple[float, float, float],
-        truth_vel_ned_m_s: tuple[float, float, float],
-        truth_quat_wxyz: tuple[float, float, float, float],
-    ) -> Estimate:
-        """:meth:`advance` then :meth:`current`: one full estimate per call."""
-        self.advance(time_us, imu, truth_pos_ned_m, truth_vel_ned_m_s, truth_quat_wxyz)
-        return self.current()
-
-
 class NavEstimator:
-    """The estimator the control cascade flies on: the EKF, or truth when ``use_truth``.
+    """The estimator the control cascade flies on: the EKF and the Estimate it gives."""
 
-    A change of ``use_truth`` takes effect at the next :meth:`advance` (the truth path is
-    only advanced while selected)."""
+    __slots__ = ("_cached", "_fresh", "ekf")
 
-    __slots__ = ("_cached", "_fresh", "_truth_on", "ekf", "truth", "use_truth")
-
-    def __init__(self, ekf: Ekf, use_truth: bool = False) -> None:
+    def __init__(self, ekf: Ekf) -> None:
         self.ekf = ekf
-        self.truth = TruthAnchoredEstimator(use_truth=True)
-        self.use_truth = use_truth
-        self._truth_on = False
-        """The mode of the last advance (what current() and inner() serve)."""
         self._cached: Estimate | None = None
         self._fresh = False
         """_cached was built after the last change of the filter's inputs."""
 
-    def advance(
-        self, time_us: int, imu: ImuSample, truth_pos_ned_m: Vec3, truth_vel_ned_m_s: Vec3,
-        truth_quat_wxyz: Quat,
-    ) -> None:  # fmt: skip
-        """One fast tick: the IMU sample to the EKF (and the truth, when selected)."""
+    def advance(self, time_us: int, imu: ImuSample) -> None:
+        """One fast tick: the IMU sample to the EKF (``time_us`` is the sample's tick)."""
         self.ekf.imu(imu)
-        on = self.use_truth
-        self._truth_on = on
-        if on:
-            self.truth.advance(time_us, imu, truth_pos_ned_m, truth_vel_ned_m_s, truth_quat_wxyz)
         self._fresh = False
 
-    def on_gnss(self, fix: GnssFix, truth_pos_ned_m: Vec3) -> None:
+    def on_gnss(self, fix: GnssFix) -> None:
         """A fix from the receiver (on its arrival tick, after :meth:`advance`)."""
         self.ekf.gnss(fix)
-        self.truth.on_gnss(fix, truth_pos_ned_m, truth_pos_ned_m)
         self._fresh = False
 
     def on_baro(self, s: BaroSample) -> None:
@@ -234,7 +76,7 @@ class NavEstimator:
         """The Estimate of this tick (built once, then cached): what the outer loop reads."""
         if self._fresh and self._cached is not None:
             return self._cached
-        est = self.truth.current() if self._truth_on else self.ekf.estimate()
+        est = self.ekf.estimate()
         self._cached = est
         self._fresh = True
         return est
@@ -246,21 +88,19 @@ class NavEstimator:
         est = self._cached
         return est if est is not None else self.current()
 
-    def inner(self, truth_quat_wxyz: Quat, gyro_rad_s: Vec3) -> Estimate:
-        """Attitude and rates for the inner loop: the EKF's (extrapolated attitude,
-        bias-corrected gyro), or truth attitude and raw gyro in truth mode."""
-        if self._truth_on:
-            return inner_view(truth_quat_wxyz, gyro_rad_s)
+    def inner(self) -> Estimate:
+        """Attitude and rates for the inner loop: the EKF's extrapolated attitude and
+        bias-corrected gyro."""
         q, rates = self.ekf.attitude_and_rates()
         return inner_view(q, rates)
 
-    def status(self) -> EkfStatus | None:
-        """The EKF's innovation ratios and aiding state (None in truth mode)."""
-        return None if self._truth_on else self.ekf.status()
+    def status(self) -> EkfStatus:
+        """The EKF's innovation ratios and aiding state."""
+        return self.ekf.status()
 
-    def variances(self) -> tuple[float, ...] | None:
-        """The EKF's error-state variances (None in truth mode)."""
-        return None if self._truth_on else self.ekf.variances
+    def variances(self) -> tuple[float, ...]:
+        """The EKF's error-state variances."""
+        return self.ekf.variances
 
 
 class DragWindEstimator:

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from autopilot.commander.commander import Commander
+from autopilot.commander.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjector
 from autopilot.commander.motor_failure_detector import MotorFailureDetector
 from autopilot.control.cascade import ControlCascade
 from autopilot.estimation.ekf import Ekf, EkfParams
@@ -62,9 +63,10 @@ from autopilot.payload.payload import (
     FirePayload,
     FireReported,
 )
-from autopilot.sitl.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjection
+from autopilot.sitl.fault_adapter import VehicleFaults
 from autopilot.sitl.flight_log import FlightLog
 from autopilot.sitl.telemetry_source import VehicleTelemetry
+from autopilot.sitl.truth_override import TruthOverride
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
 from sim.plant import PlantState, initial_state, stepper
 from sim.sensors import SensorParams, SensorSuite
@@ -183,15 +185,21 @@ class Vehicle:
         self._wind_varies = wp.turbulence_w20_m_s > 0.0 or bool(wp.gusts)
         self.wind_ned_m_s = wp.mean_ned_m_s
         """The air's velocity at the vehicle (truth, fed to the plant's drag)."""
-        self.estimator = NavEstimator(
-            Ekf(EkfParams.from_params(self.params.get), config.home, self.plant.pos_ned_m),
-            use_truth=self.params.get_int("SYS_EST_TRUTH") == 1,
+        self.nav = NavEstimator(
+            Ekf(EkfParams.from_params(self.params.get), config.home, self.plant.pos_ned_m)
         )
+        self.truth_override = TruthOverride(self.nav, lambda: self.plant)
+        self.estimator: NavEstimator | TruthOverride = (
+            self.truth_override if self.params.get_int("SYS_EST_TRUTH") == 1 else self.nav
+        )
+        """What the stack flies on: the NavEstimator, or truth (SYS_EST_TRUTH = 1)."""
         vp = config.vehicle
         self.wind_estimator = DragWindEstimator(vp.drag_lin_n_s_m / vp.mass_kg)
         self.commander = Commander(self.params, config.home)
         self.cascade = ControlCascade(self.params, config.vehicle)
-        self.failures = FailureInjection(self.params, config.seed)
+        self.failures = VehicleFaults(self, config.seed)
+        """The simulator's side of failure injection (its failures in force)."""
+        self.failure_injector = FailureInjector(self.params, self.failures)
         self.motor_fd = MotorFailureDetector(self.cascade.geometry, self.params)
         self.missions = MissionStore()
         self.geofence = GeofenceMonitor(self.params)
@@ -240,9 +248,7 @@ class Vehicle:
         self.mag: MagSample = self.sensors.mag(self.plant, 0)
         self.gnss: GnssFix | None = None
         self._step = stepper(config.vehicle)
-        self.estimator.advance(
-            0, self.imu, self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz
-        )
+        self.estimator.advance(0, self.imu)
         self.estimator.on_baro(self.baro)
         self.estimator.on_mag(self.mag)
         self.setpoint = self.commander.update(self.estimate, 0, 0.0)
@@ -279,11 +285,11 @@ class Vehicle:
         imu = sensors.imu(s, now)
         self.imu = imu
         estimator = self.estimator
-        estimator.advance(now, imu, s.pos_ned_m, s.vel_ned_m_s, s.quat_wxyz)
+        estimator.advance(now, imu)
         fix = self.gnss_receiver.gnss(s, now)
         if fix is not None:
             self.gnss = fix
-            estimator.on_gnss(fix, s.pos_ned_m)
+            estimator.on_gnss(fix)
         if self._slow.due(now):
             self.baro = sensors.baro(s, now)
             self.mag = sensors.mag(s, now)
@@ -300,9 +306,7 @@ class Vehicle:
             cascade.failed_motor_mask = self.motor_fd.update(
                 now, s.rotor_rad_s, self.duty, s.battery_voltage_v, self.commander.armed
             )
-        duty = cascade.update_inner(
-            estimator.inner(s.quat_wxyz, imu.gyro_rad_s), s.battery_voltage_v, _FAST_DT_S
-        )
+        duty = cascade.update_inner(estimator.inner(), s.battery_voltage_v, _FAST_DT_S)
         # a disarm (or kill) between outer ticks stops the motors at once
         self.duty = duty if self.commander.armed else NO_DUTY
 
@@ -407,7 +411,7 @@ class Vehicle:
             was_armed = self.commander.armed
             was_mode = self.commander.custom_mode
             if ev.command == MAV_CMD_INJECT_FAILURE:
-                out = self.failures.handle(ev, self)
+                out = self.failure_injector.handle(ev)
             elif ev.command in PAYLOAD_COMMANDS:
                 ok = self.payload.handle(ev.command, ev.params, self.estimate, now)
                 out = CommandOutcome(ACCEPTED if ok else DENIED)
@@ -441,7 +445,18 @@ class Vehicle:
 
     def _on_param_change(self, name: str, value: float) -> None:
         if name == "SYS_EST_TRUTH":
-            self.estimator.use_truth = round(value) == 1
+            self._select_estimator(round(value) == 1)
+
+    def _select_estimator(self, truth: bool) -> None:
+        """SYS_EST_TRUTH changed: fly on truth, or on the NavEstimator again, from now on."""
+        if truth == (self.estimator is self.truth_override):
+            return
+        if truth:
+            self.truth_override.activate(self.now_us, self.imu, self.gnss)
+            self.estimator = self.truth_override
+        else:
+            self.estimator = self.nav
+            self.nav.current()  # latest() must not serve an EKF estimate from before
 
     def outgoing(self, link_index: int, wall_us: int) -> list[bytes]:
         return self.links[link_index].outgoing(self.clock.now_us, wall_us)

@@ -7,10 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autopilot.estimation.estimator import TruthAnchoredEstimator, inner_view
+from autopilot.estimation.estimator import inner_view
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
 from autopilot.msg.estimate import Estimate
 from autopilot.msg.sensors import GnssFix, ImuSample
+from autopilot.sitl.truth_override import TruthAnchoredEstimator
 
 IMU = ImuSample(0, (0.1, -0.2, -9.8), (0.01, 0.02, -0.03))
 

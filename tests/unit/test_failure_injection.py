@@ -11,19 +11,20 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mav
 
+from autopilot.commander.failure_injection import FailureInjector
 from autopilot.commander.motor_failure_detector import MotorFailureDetector
 from autopilot.control.mixer import MixerGeometry
 from autopilot.mavlink.events import CommandRequest
-from autopilot.msg.commander_events import ACCEPTED, DENIED, UNSUPPORTED
-from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, BaroSample, ImuSample
-from autopilot.sitl.failure_injection import (
+from autopilot.msg.commander_events import ACCEPTED, DENIED, UNSUPPORTED, CommandOutcome
+from autopilot.msg.fault import (
     FAILURE_UNIT_SENSOR_BARO,
     FAILURE_UNIT_SENSOR_GPS,
     FAILURE_UNIT_SENSOR_GYRO,
     FAILURE_UNIT_SYSTEM_BATTERY,
     FAILURE_UNIT_SYSTEM_MOTOR,
-    decide,
 )
+from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, BaroSample, ImuSample
+from autopilot.params.registry import default_store
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.failures import (
     FAILURE_TYPE_GARBAGE,
@@ -36,6 +37,7 @@ from sim.failures import (
     imu_failed,
     motor_mask,
 )
+from sim.fault_injector import FaultInjector
 from sim.plant import initial_state
 from sim.vehicle_params import DEFAULT_VEHICLE
 
@@ -57,6 +59,13 @@ def send_command(v: Vehicle, command: int, *params: float) -> int:
 
 def _req(unit: float, ftype: float, instance: float = 0.0) -> CommandRequest:
     return CommandRequest(420, (unit, ftype, instance, NAN, NAN, NAN, NAN), False, 0, 255, 190, 0)
+
+
+def decide(req: CommandRequest, enabled: bool) -> CommandOutcome:
+    """The stack's answer with the simulator's injector as its sink (a fresh pair each)."""
+    params = default_store()
+    params.set("SYS_FAILURE_EN", 1 if enabled else 0)
+    return FailureInjector(params, FaultInjector(np.random.default_rng(0))).handle(req)
 
 
 def _vehicle(enabled: bool) -> Vehicle:

@@ -80,7 +80,7 @@ def gps_bits(v: Vehicle) -> tuple[bool, bool]:
 
 def test_hover_on_the_ekf_holds_position(tmp_path: Path) -> None:
     v = hovering(tmp_path)
-    assert not v.estimator._truth_on
+    assert v.estimator is v.nav  # SYS_EST_TRUTH 0: no truth override
     worst_truth = worst_err = 0.0
     differs = False
     for _ in range(20 * 50):  # 20 s, checked at the outer rate
