@@ -2,12 +2,11 @@
 
 The flight stack's estimator (:class:`~autopilot.estimation.estimator.NavEstimator`) never
 sees the true state. Like ArduPilot's AHRS_EKF_TYPE = 10, SYS_EST_TRUTH = 1 flies on
-ground truth instead: the vehicle swaps :class:`TruthOverride` in for the NavEstimator it
-hands the control loops (:meth:`autopilot.sitl.vehicle.Vehicle` ``estimator``), and swaps
-it out again when the parameter goes back to 0. While in, the Estimate is truth position,
-velocity and attitude, the IMU's rates and specific force, validity from the receiver's fix
-(:class:`TruthAnchoredEstimator` with ``use_truth``), and the inner loop gets truth attitude
-with the raw gyro. The EKF keeps running underneath, so switching back is seamless. With
+ground truth instead: the vehicle swaps :class:`TruthOverride` in for the NavEstimator the
+control loops fly on (``Vehicle.estimator``), and swaps it out again when the parameter
+goes back to 0. While in, the Estimate is truth position, velocity and attitude, the IMU's
+rates and specific force, validity from the receiver's fix (:class:`TruthAnchoredEstimator`
+with ``use_truth``), and the inner loop gets truth attitude with the raw gyro. The EKF keeps running underneath, so switching back is seamless. With
 SYS_EST_TRUTH = 0 nothing here runs: the vehicle calls the NavEstimator directly.
 
 :class:`TruthAnchoredEstimator` without ``use_truth`` is a cheap stand-in for a converged
