@@ -6,8 +6,9 @@ ground truth instead: the vehicle swaps :class:`TruthOverride` in for the NavEst
 control loops fly on (``Vehicle.estimator``), and swaps it out again when the parameter
 goes back to 0. While in, the Estimate is truth position, velocity and attitude, the IMU's
 rates and specific force, validity from the receiver's fix (:class:`TruthAnchoredEstimator`
-with ``use_truth``), and the inner loop gets truth attitude with the raw gyro. The EKF keeps running underneath, so switching back is seamless. With
-SYS_EST_TRUTH = 0 nothing here runs: the vehicle calls the NavEstimator directly.
+with ``use_truth``), and the inner loop gets truth attitude with the raw gyro. The EKF
+keeps running underneath, so switching back is seamless. With SYS_EST_TRUTH = 0 nothing
+here runs: the vehicle calls the NavEstimator directly.
 
 :class:`TruthAnchoredEstimator` without ``use_truth`` is a cheap stand-in for a converged
 estimator (truth plus a position error that follows a fraction of the GNSS error), for
