@@ -16,7 +16,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 TOP_PACKAGES = ("autopilot", "sim", "gcs_scripts")
-BEGIN = "<!-- BEGIN GENERATED: python -m autopilot.tools.architecture --write docs/architecture.md -->"
+BEGIN = (
+    "<!-- BEGIN GENERATED: python -m autopilot.tools.architecture --write docs/architecture.md -->"
+)
 END = "<!-- END GENERATED -->"
 FLIGHT_STACK = (
     "msg", "lib", "params", "estimation", "control", "commander", "navigation", "payload",
@@ -81,9 +83,9 @@ def message_users() -> dict[str, set[str]]:
             continue
         for mod in _imports(path):
             parts = mod.split(".")
-            if parts[:2] == ["autopilot", "msg"] and len(parts) >= 3:
-                if (ROOT / "autopilot" / "msg" / f"{parts[2]}.py").exists():
-                    users[parts[2]].add(src)
+            is_msg = parts[:2] == ["autopilot", "msg"] and len(parts) >= 3
+            if is_msg and (ROOT / "autopilot" / "msg" / f"{parts[2]}.py").exists():
+                users[parts[2]].add(src)
     return dict(users)
 
 

@@ -11,6 +11,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
+from autopilot.sitl.failure_injection import (
+    FAILURE_UNIT_SENSOR_ACCEL,
+    FAILURE_UNIT_SENSOR_GPS,
+    FAILURE_UNIT_SENSOR_GYRO,
+    FAILURE_UNIT_SYSTEM_MOTOR,
+)
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
@@ -20,12 +26,6 @@ from autopilot.mavlink.telemetry.health import PRESENT
 from autopilot.msg.estimate import Estimate, Quat, Vec3
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 from autopilot.msg.setpoint import ControlMode, Setpoint
-from autopilot.sitl.failure_injection import (
-    FAILURE_UNIT_SENSOR_ACCEL,
-    FAILURE_UNIT_SENSOR_GPS,
-    FAILURE_UNIT_SENSOR_GYRO,
-    FAILURE_UNIT_SYSTEM_MOTOR,
-)
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from sim.failures import FAILURE_TYPE_GARBAGE, FAILURE_TYPE_OFF, FAILURE_TYPE_OK
 from tests.unit.test_failure_injection import send_command
