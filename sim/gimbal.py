@@ -1,4 +1,7 @@
-"""A 2-axis (pitch, yaw) earth-stabilised camera gimbal with slew-rate limited axes.
+"""The gimbal's mechanics: a 2-axis (pitch, yaw) earth-stabilised camera gimbal with
+slew-rate limited axes (the simulator side; commands are parsed by the flight stack's
+gimbal controller, autopilot/payload/gimbal_control.py, which sends a
+:class:`~autopilot.msg.camera.GimbalTarget`).
 
 The gimbal holds the camera level in roll and at a commanded pitch against the horizon
 whatever the body does (its own IMU and motors compensate body roll and pitch, as a
@@ -9,31 +12,18 @@ camera's earth-frame orientation is::
     yaw_earth = vehicle_yaw + gimbal_yaw_rel      pitch_earth = gimbal_pitch      roll = 0
 
 Angles follow MAVLink: pitch positive up (-90 deg = nadir), yaw positive to the right.
-Targets come from MAV_CMD_DO_MOUNT_CONTROL (205) or MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW
-(1000) through :func:`target_from_mount_control` / :func:`target_from_gimbal_pitchyaw`;
-each axis then moves toward its target at no more than the slew rate (:func:`step`).
+Each axis moves toward its target at no more than the slew rate (:func:`step`); the
+encoder angles go back to the stack as :class:`~autopilot.msg.camera.GimbalAttitude`.
 Plain floats: a step costs about a microsecond.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 from autopilot.lib.geodesy import wrap_pi
-
-MAV_CMD_DO_MOUNT_CONTROL = 205
-MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
-
-MAV_MOUNT_MODE_RETRACT = 0
-MAV_MOUNT_MODE_NEUTRAL = 1
-MAV_MOUNT_MODE_MAVLINK_TARGETING = 2
-
-GIMBAL_MANAGER_FLAGS_RETRACT = 1
-GIMBAL_MANAGER_FLAGS_NEUTRAL = 2
-GIMBAL_MANAGER_FLAGS_YAW_LOCK = 16
-GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME = 64
+from autopilot.msg.camera import GimbalAttitude, GimbalTarget
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,21 +36,8 @@ class GimbalParams:
     pitch_max_rad: float = math.radians(30.0)
     yaw_limit_rad: float = math.pi
     """Relative yaw is clamped to +-this (pi: free to point anywhere)."""
-    neutral_pitch_rad: float = 0.0
-    """NEUTRAL / RETRACT: forward and level, as MAVLink defines neutral."""
     initial_pitch_rad: float = math.radians(-90.0)
     """Power-on pitch: nadir, ready for a survey without any gimbal item."""
-
-
-@dataclass(frozen=True, slots=True)
-class GimbalTarget:
-    """Where the gimbal is told to point."""
-
-    pitch_rad: float
-    """Against the horizon (stabilised), positive up."""
-    yaw_rad: float
-    """Relative to the vehicle heading, or to north when ``yaw_lock``."""
-    yaw_lock: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,74 +54,6 @@ class GimbalState:
 def initial_state(params: GimbalParams) -> GimbalState:
     p = params.initial_pitch_rad
     return GimbalState(p, 0.0, GimbalTarget(p, 0.0))
-
-
-def _finite_or(value: float, fallback: float) -> float:
-    return value if math.isfinite(value) else fallback
-
-
-def _current_earth_yaw(current: GimbalTarget, vehicle_yaw_rad: float) -> float:
-    return current.yaw_rad if current.yaw_lock else wrap_pi(current.yaw_rad + vehicle_yaw_rad)
-
-
-def target_from_mount_control(
-    params7: Sequence[float], current: GimbalTarget, neutral_pitch_rad: float = 0.0
-) -> GimbalTarget | None:
-    """New target for MAV_CMD_DO_MOUNT_CONTROL (205), or None if the mode is unsupported.
-
-    param1 pitch (deg), param3 yaw (deg, relative to the vehicle), param7 MAV_MOUNT_MODE.
-    RETRACT and NEUTRAL point forward and level; MAVLINK_TARGETING sets the angles (NaN
-    keeps the current one). GPS point, RC, sysid and home tracking are not modelled (None:
-    the caller answers MAV_RESULT_UNSUPPORTED). Roll (param2) is ignored: roll is held level.
-    """
-    if len(params7) < 7:
-        return None
-    mode = params7[6]
-    if not math.isfinite(mode):
-        return None
-    mode_i = round(mode)
-    if mode_i in (MAV_MOUNT_MODE_RETRACT, MAV_MOUNT_MODE_NEUTRAL):
-        return GimbalTarget(neutral_pitch_rad, 0.0)
-    if mode_i != MAV_MOUNT_MODE_MAVLINK_TARGETING:
-        return None
-    pitch = _finite_or(math.radians(params7[0]), current.pitch_rad)
-    if current.yaw_lock:  # 205 yaw is vehicle-relative: unlock only if a yaw is given
-        if not math.isfinite(params7[2]):
-            return GimbalTarget(pitch, current.yaw_rad, True)
-        return GimbalTarget(pitch, math.radians(params7[2]))
-    return GimbalTarget(pitch, _finite_or(math.radians(params7[2]), current.yaw_rad))
-
-
-def target_from_gimbal_pitchyaw(
-    params7: Sequence[float],
-    current: GimbalTarget,
-    vehicle_yaw_rad: float = 0.0,
-    neutral_pitch_rad: float = 0.0,
-) -> GimbalTarget | None:
-    """New target for MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW (1000), or None if refused.
-
-    param1 pitch (deg, NaN: keep), param2 yaw (deg, NaN: keep), param5 GIMBAL_MANAGER_FLAGS.
-    YAW_LOCK or YAW_IN_EARTH_FRAME: yaw is from north; otherwise relative to the vehicle.
-    RETRACT / NEUTRAL flags take precedence (forward and level). Rate-only commands (angles
-    NaN, params 3-4 set) are not modelled: the target stays. ``vehicle_yaw_rad`` converts
-    a kept yaw when the frame changes. Non-finite flags are refused.
-    """
-    if len(params7) < 5 or not math.isfinite(params7[4]) or params7[4] < 0:
-        return None
-    flags = int(params7[4])
-    if flags & (GIMBAL_MANAGER_FLAGS_RETRACT | GIMBAL_MANAGER_FLAGS_NEUTRAL):
-        return GimbalTarget(neutral_pitch_rad, 0.0)
-    lock = bool(flags & (GIMBAL_MANAGER_FLAGS_YAW_LOCK | GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME))
-    pitch = _finite_or(math.radians(params7[0]), current.pitch_rad)
-    if math.isfinite(params7[1]):
-        yaw = wrap_pi(math.radians(params7[1]))
-    elif lock == current.yaw_lock:
-        yaw = current.yaw_rad
-    elif lock:  # keep pointing where it points, now held against north
-        yaw = _current_earth_yaw(current, vehicle_yaw_rad)
-    else:
-        yaw = wrap_pi(current.yaw_rad - vehicle_yaw_rad)
-    return GimbalTarget(pitch, yaw, lock)
 
 
 def _toward(value: float, goal: float, max_step: float) -> float:
@@ -189,7 +98,8 @@ def camera_orientation(state: GimbalState, vehicle_yaw_rad: float) -> tuple[floa
 
 
 class Gimbal:
-    """Mutable holder around the pure functions, for the runner: ``command`` then ``step``."""
+    """Mutable holder around the pure functions, for the composition root: ``set_target``
+    (the stack's command), ``step``, then ``attitude`` (what the gimbal reports)."""
 
     __slots__ = ("params", "state")
 
@@ -197,24 +107,17 @@ class Gimbal:
         self.params = params if params is not None else GimbalParams()
         self.state = initial_state(self.params)
 
-    def command(self, command_id: int, params7: Sequence[float], vehicle_yaw_rad: float) -> bool:
-        """Apply a 205 / 1000 command; False if refused (unsupported mode or command)."""
-        cur = self.state.target
-        neutral = self.params.neutral_pitch_rad
-        if command_id == MAV_CMD_DO_MOUNT_CONTROL:
-            new = target_from_mount_control(params7, cur, neutral)
-        elif command_id == MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW:
-            new = target_from_gimbal_pitchyaw(params7, cur, vehicle_yaw_rad, neutral)
-        else:
-            new = None
-        if new is None:
-            return False
-        self.state = with_target(self.state, new)
-        return True
+    def set_target(self, target: GimbalTarget) -> None:
+        if target != self.state.target:
+            self.state = with_target(self.state, target)
 
     def step(self, dt_s: float, vehicle_yaw_rad: float = 0.0) -> GimbalState:
         self.state = step(self.state, self.params, dt_s, vehicle_yaw_rad)
         return self.state
+
+    def attitude(self, time_us: int) -> GimbalAttitude:
+        """The encoder angles as the gimbal reports them."""
+        return GimbalAttitude(time_us, self.state.pitch_rad, self.state.yaw_rad)
 
     def orientation(self, vehicle_yaw_rad: float) -> tuple[float, float]:
         return camera_orientation(self.state, vehicle_yaw_rad)

@@ -3,7 +3,11 @@
 The camera knows nothing of where the vehicle is: it sees the true world from its true
 pose and reports detections in pixel coordinates. Geolocating them is the vehicle's job
 (``autopilot.payload.fire_detection``) with its own estimate, so estimation error shows up in
-where fires are reported. The model is documented in docs/thermal_camera.md.
+where fires are reported. :meth:`ThermalCamera.measure` splits a frame into the
+measurement the stack gets (:class:`autopilot.msg.camera.CameraFrame`: pixels, temperature,
+confidence) and the truth the simulator logs (:class:`HotSpotTruth`: which hot spots are
+false alarms and where each really is, detections_truth.csv, for scoring only). The model
+is documented in docs/thermal_camera.md.
 
 Frames. Camera frame: x along the optical axis, y to the image right, z to the image
 bottom. Its earth orientation is yaw psi then pitch theta (MAVLink gimbal angles: theta
@@ -21,14 +25,19 @@ cells); the footprint (a shapely clip) ~40 us.
 
 from __future__ import annotations
 
+import csv
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 import shapely
 from shapely.geometry.polygon import orient
+
+from autopilot.msg.camera import CameraFrame, CameraInfo, GimbalAttitude, HotSpot
 
 Vec3 = tuple[float, float, float]
 PointNE = tuple[float, float]
@@ -112,6 +121,18 @@ class ThermalCameraParams:
     @property
     def frame_interval_us(self) -> int:
         return round(1e6 / self.frame_rate_hz)
+
+    def info(self) -> CameraInfo:
+        """The camera's description for the flight stack (its data sheet): optics,
+        resolution, detector rate and range, none of the detector's statistics."""
+        return CameraInfo(
+            self.hfov_rad,
+            self.vfov_rad,
+            self.width_px,
+            self.height_px,
+            self.frame_rate_hz,
+            self.max_range_m,
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -523,8 +544,67 @@ def _false_alarms(
     return out
 
 
+@dataclass(frozen=True, slots=True)
+class HotSpotTruth:
+    """What one hot spot of a measured frame really is: a row of detections_truth.csv,
+    keyed by the frame's time and the hot spot's index in it (as the stack's
+    detections.csv is), for scoring only."""
+
+    time_s: float
+    hot_spot: int
+    false_alarm: bool
+    true_n_m: float
+    """The ground point the hot spot really is at (fire cell centre or false-alarm spot)."""
+    true_e_m: float
+
+
+TRUTH_COLUMNS = ("time_s", "hot_spot", "false_alarm", "true_n_m", "true_e_m")
+
+
+def split_frame(
+    frame: ThermalFrame, time_us: int, gimbal: GimbalAttitude
+) -> tuple[CameraFrame, tuple[HotSpotTruth, ...]]:
+    """The measurement the stack gets (no truth) and the truth rows the simulator logs."""
+    spots = tuple(HotSpot(d.u_px, d.v_px, d.temperature_k, d.confidence) for d in frame.detections)
+    truth = tuple(
+        HotSpotTruth(frame.time_s, i, d.false_alarm, d.true_n_m, d.true_e_m)
+        for i, d in enumerate(frame.detections)
+    )
+    return CameraFrame(time_us, gimbal, spots), truth
+
+
+def save_truth_csv(path: Path | str, rows: Iterable[HotSpotTruth]) -> Path:
+    """Write detections_truth.csv: header :data:`TRUTH_COLUMNS`, floats at full precision,
+    ``false_alarm`` as 0/1."""
+    out = Path(path)
+    with out.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(TRUTH_COLUMNS)
+        for r in rows:
+            w.writerow(
+                [repr(r.time_s), r.hot_spot, int(r.false_alarm), repr(r.true_n_m), repr(r.true_e_m)]
+            )
+    return out
+
+
+def load_truth_csv(path: Path | str) -> list[HotSpotTruth]:
+    """Read back a file written by :func:`save_truth_csv`."""
+    with Path(path).open(newline="", encoding="utf-8") as fh:
+        return [
+            HotSpotTruth(
+                float(row["time_s"]),
+                int(row["hot_spot"]),
+                row["false_alarm"] == "1",
+                float(row["true_n_m"]),
+                float(row["true_e_m"]),
+            )
+            for row in csv.DictReader(fh)
+        ]
+
+
 class ThermalCamera:
-    """The camera with its own generator; ``capture`` once per ``frame_interval_us``."""
+    """The camera with its own generator; ``capture`` (or ``measure``) once per
+    ``frame_interval_us``."""
 
     __slots__ = ("params", "rng")
 
@@ -536,6 +616,18 @@ class ThermalCamera:
         self, t_s: float, pose: CameraPose, ground_up_m: float, fire: FireField
     ) -> ThermalFrame:
         return capture_frame(self.params, pose, ground_up_m, fire, t_s, self.rng)
+
+    def measure(
+        self,
+        time_us: int,
+        pose: CameraPose,
+        ground_up_m: float,
+        fire: FireField,
+        gimbal: GimbalAttitude,
+    ) -> tuple[CameraFrame, tuple[HotSpotTruth, ...]]:
+        """One frame as the stack receives it, and its truth (see :func:`split_frame`)."""
+        frame = capture_frame(self.params, pose, ground_up_m, fire, time_us * 1e-6, self.rng)
+        return split_frame(frame, time_us, gimbal)
 
 
 def camera_pose(

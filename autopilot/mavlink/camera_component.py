@@ -25,8 +25,8 @@ from collections.abc import Callable, Sequence
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.mavlink.codec import Codec, MAVLinkMessage
+from autopilot.msg.camera import CameraInfo
 from autopilot.payload.payload import CAMERA_COMMANDS, FireReported, PayloadReport, PhotoTaken
-from sim.thermal_camera import ThermalCameraParams
 
 MAV_COMP_ID_CAMERA = mav.MAV_COMP_ID_CAMERA  # 100
 HEARTBEAT_PERIOD_US = 1_000_000
@@ -134,7 +134,7 @@ class CameraComponent:
         capture_state: CaptureState,
         emit: Emit,
         home_alt_m: float,
-        camera: ThermalCameraParams | None = None,
+        camera: CameraInfo | None = None,
     ) -> None:
         self.sysid = sysid
         self.compid = MAV_COMP_ID_CAMERA
@@ -143,7 +143,7 @@ class CameraComponent:
         self._capture_state = capture_state
         self._emit = emit
         self.home_alt_m = home_alt_m
-        self.camera = camera if camera is not None else ThermalCameraParams()
+        self.camera = camera if camera is not None else CameraInfo()
         self.mode = mav.CAMERA_MODE_IMAGE
         self.captures: list[MAVLinkMessage] = []
         """Every CAMERA_IMAGE_CAPTURED sent (the last MAX_HISTORY), by image_index."""
@@ -370,7 +370,7 @@ class CameraComponent:
         raise ValueError(f"camera does not build message {msg_id}")
 
     def information(self, sim_us: int) -> MAVLinkMessage:
-        """Specs from ThermalCameraParams: focal length from the FOV and the pixel pitch."""
+        """Specs from the CameraInfo: focal length from the FOV and the pixel pitch."""
         c = self.camera
         sensor_h_mm = c.width_px * PIXEL_PITCH_M * 1e3
         sensor_v_mm = c.height_px * PIXEL_PITCH_M * 1e3

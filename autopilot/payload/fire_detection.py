@@ -1,18 +1,21 @@
 """Where the vehicle believes the fires are: geolocation from its own estimate, and tracks.
 
-Chain per detection: pixel (u, v) -> camera ray -> rotated to NED with the *estimated*
-heading plus the gimbal's encoder angles (the gimbal stabilises pitch and roll against the
-true horizon with its own IMU, so only the estimated yaw enters) -> intersected with flat
-ground at the estimated height above ground -> NED -> lat/lon/alt with the home origin.
+Chain per hot spot of a :class:`~autopilot.msg.camera.CameraFrame`: pixel (u, v) -> camera
+ray (the stack's own pinhole model, autopilot/payload/geolocation.py) -> rotated to NED with
+the *estimated* heading plus the gimbal's reported angles (the gimbal stabilises pitch and
+roll against the true horizon with its own IMU, so only the estimated yaw enters) ->
+intersected with flat ground at the map's height under the estimated position -> NED ->
+lat/lon/alt with the home origin.
 Estimator error therefore moves the reported fire: a position error moves it one for one,
 a heading error by (ground range x yaw error), a height error by (ground range / height x
 height error); see docs/thermal_camera.md.
 
 :class:`DetectionTracker` links detections of the same fire (single linkage: within a
 radius of an earlier detection of the track) into tracks, emits a :class:`NewFireEvent`
-when a track is confirmed, and keeps one :class:`DetectionRecord` per detection for detections.csv
-(:func:`save_detections_csv`). Truth fields (true position, false-alarm flag) are carried
-only into the records, never into the decisions.
+when a track is confirmed, and keeps one :class:`DetectionRecord` per detection for
+detections.csv (:func:`save_detections_csv`). The stack never sees truth: a record is keyed
+by its frame time and hot-spot index, which the simulator's detections_truth.csv shares, and
+scoring joins the two afterwards (autopilot/tools/detection_truth.py).
 """
 
 from __future__ import annotations
@@ -26,23 +29,27 @@ from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 from autopilot.lib.geodesy import GeoOrigin
+from autopilot.msg.camera import CameraFrame, CameraInfo, HotSpot
 from autopilot.msg.estimate import Estimate
-from sim.gimbal import GimbalState
-from sim.thermal_camera import (
-    CameraPose,
-    Detection,
-    ThermalCameraParams,
-    ThermalFrame,
-    camera_pose,
-    pixel_to_ground,
-)
+from autopilot.payload.geolocation import estimated_camera_pose, geolocate
+
+__all__ = [
+    "CSV_COLUMNS",
+    "DetectionRecord",
+    "DetectionTracker",
+    "FireTrack",
+    "NewFireEvent",
+    "estimated_camera_pose",
+    "geolocate",
+    "load_detections_csv",
+    "save_detections_csv",
+]
 
 PointNE = tuple[float, float]
 
 CSV_COLUMNS = (
     "time_s",
-    "true_n_m",
-    "true_e_m",
+    "hot_spot",
     "reported_n_m",
     "reported_e_m",
     "reported_lat_deg",
@@ -50,42 +57,19 @@ CSV_COLUMNS = (
     "reported_alt_m",
     "confidence",
     "temperature_k",
-    "false_alarm",
     "track_id",
 )
 
 
-def estimated_camera_pose(est: Estimate, gimbal: GimbalState) -> CameraPose:
-    """The camera pose as the vehicle believes it: estimated position and heading, gimbal
-    encoder angles."""
-    return camera_pose(est.pos_ned_m, est.yaw_rad, gimbal.yaw_rad, gimbal.pitch_rad)
-
-
-def geolocate(
-    u_px: float,
-    v_px: float,
-    camera: ThermalCameraParams,
-    pose: CameraPose,
-    ground_up_m: float,
-) -> PointNE | None:
-    """Ground (n, e) of pixel (u, v) seen from ``pose`` over flat ground at ``ground_up_m``
-    (metres up from home's ground); None if the ray misses the ground or the hit lies
-    beyond the camera's max range."""
-    g = pixel_to_ground(u_px, v_px, camera, pose, ground_up_m)
-    if g is None:
-        return None
-    p = pose.pos_ned_m
-    r2 = (g[0] - p[0]) ** 2 + (g[1] - p[1]) ** 2 + (p[2] + ground_up_m) ** 2
-    return g if r2 <= camera.max_range_m**2 else None
-
-
 @dataclass(frozen=True, slots=True)
 class DetectionRecord:
-    """One row of detections.csv (fields in :data:`CSV_COLUMNS` order)."""
+    """One row of detections.csv (fields in :data:`CSV_COLUMNS` order): what the vehicle
+    made of one hot spot, no truth."""
 
     time_s: float
-    true_n_m: float
-    true_e_m: float
+    """The frame's time."""
+    hot_spot: int
+    """Index of the hot spot in its frame (with ``time_s``: the key of the truth log)."""
     reported_n_m: float
     reported_e_m: float
     reported_lat_deg: float
@@ -93,7 +77,6 @@ class DetectionRecord:
     reported_alt_m: float
     confidence: float
     temperature_k: float
-    false_alarm: bool
     track_id: int
 
 
@@ -259,26 +242,27 @@ class DetectionTracker:
     # --- input -----------------------------------------------------------------------------
     def process_frame(
         self,
-        frame: ThermalFrame,
+        frame: CameraFrame,
         est: Estimate,
-        gimbal: GimbalState,
-        camera: ThermalCameraParams,
+        camera: CameraInfo,
         ground_up_m: float,
     ) -> list[NewFireEvent]:
-        """Geolocate every detection of a frame with the estimate and track it.
+        """Geolocate every hot spot of a frame with the estimate and the gimbal angles the
+        frame carries, and track it.
 
         ``ground_up_m`` is the ground height the vehicle assumes under the scene (its
         terrain map at its estimated position, or 0 over flat land). Events of tracks
         merged away later in the same frame are dropped.
         """
-        pose = estimated_camera_pose(est, gimbal)
+        pose = estimated_camera_pose(est, frame.gimbal)
         events: list[NewFireEvent] = []
-        for det in frame.detections:
-            g = geolocate(det.u_px, det.v_px, camera, pose, ground_up_m)
+        t_s = frame.time_us * 1e-6
+        for i, spot in enumerate(frame.hot_spots):
+            g = geolocate(spot.u_px, spot.v_px, camera, pose, ground_up_m)
             if g is None:
                 self.unlocated += 1
                 continue
-            ev = self.add(frame.time_s, det, g[0], g[1], ground_up_m)
+            ev = self.add(t_s, i, spot, g[0], g[1], ground_up_m)
             if ev is not None:
                 events.append(ev)
         return [ev for ev in events if ev.track.track_id in self._tracks]
@@ -328,9 +312,16 @@ class DetectionTracker:
         return keep
 
     def add(
-        self, time_s: float, det: Detection, n_m: float, e_m: float, ground_up_m: float
+        self,
+        time_s: float,
+        hot_spot: int,
+        det: HotSpot,
+        n_m: float,
+        e_m: float,
+        ground_up_m: float,
     ) -> NewFireEvent | None:
-        """Track one geolocated detection; returns the event if it confirms a track."""
+        """Track one geolocated hot spot (index ``hot_spot`` in the frame at ``time_s``);
+        returns the event if it confirms a track."""
         key = (math.floor(n_m / self.merge_radius_m), math.floor(e_m / self.merge_radius_m))
         linked = self._linked(n_m, e_m, key)
         if not linked:
@@ -357,8 +348,7 @@ class DetectionTracker:
         self.records.append(
             DetectionRecord(
                 time_s,
-                det.true_n_m,
-                det.true_e_m,
+                hot_spot,
                 n_m,
                 e_m,
                 lat,
@@ -366,7 +356,6 @@ class DetectionTracker:
                 alt,
                 det.confidence,
                 det.temperature_k,
-                det.false_alarm,
                 tr.id,
             )
         )
@@ -410,9 +399,7 @@ class DetectionTracker:
         return tuple(t for t in self.tracks if t.confirmed)
 
 
-def _fmt(value: float | bool | int) -> str:
-    if isinstance(value, bool):
-        return "1" if value else "0"
+def _fmt(value: float | int) -> str:
     if isinstance(value, int):
         return str(value)
     return "nan" if math.isnan(value) else repr(float(value))
@@ -421,8 +408,8 @@ def _fmt(value: float | bool | int) -> str:
 def save_detections_csv(path: Path | str, records: Iterable[DetectionRecord]) -> Path:
     """Write detections.csv: header :data:`CSV_COLUMNS`, one row per detection.
 
-    Floats at full precision ('nan' when unknown), ``false_alarm`` as 0/1, ``track_id``
-    as an integer.
+    Floats at full precision ('nan' when unknown), ``hot_spot`` and ``track_id`` as
+    integers.
     """
     out = Path(path)
     names = [f.name for f in fields(DetectionRecord)]
@@ -439,9 +426,11 @@ def load_detections_csv(path: Path | str) -> list[DetectionRecord]:
     rows: list[DetectionRecord] = []
     with Path(path).open(newline="", encoding="utf-8") as fh:
         for row in csv.DictReader(fh):
-            f = [float(row[c]) for c in CSV_COLUMNS[:10]]
+            f = [float(row[c]) for c in CSV_COLUMNS[2:9]]
             rows.append(
                 DetectionRecord(
+                    float(row["time_s"]),
+                    int(row["hot_spot"]),
                     f[0],
                     f[1],
                     f[2],
@@ -449,10 +438,6 @@ def load_detections_csv(path: Path | str) -> list[DetectionRecord]:
                     f[4],
                     f[5],
                     f[6],
-                    f[7],
-                    f[8],
-                    f[9],
-                    row["false_alarm"] == "1",
                     int(row["track_id"]),
                 )
             )

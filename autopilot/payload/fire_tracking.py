@@ -134,7 +134,7 @@ class DetectionSource(Protocol):
 
 
 class GimbalPort(Protocol):
-    """The payload's gimbal (sim/gimbal.Gimbal.command)."""
+    """The payload's gimbal control (autopilot/payload/gimbal_control.GimbalController)."""
 
     def command(
         self, command_id: int, params7: Sequence[float], vehicle_yaw_rad: float

@@ -1,28 +1,32 @@
-"""The fire-detection payload: stabilised gimbal, thermal camera, photo triggers and the
-on-board fire track list, in one object the vehicle ticks at its outer rate.
+"""The fire-detection payload as the flight stack runs it: gimbal control, photo triggers,
+the detector trigger and the on-board fire track list, in one object the vehicle ticks at
+its outer rate.
 
-The camera sees the *true* world (the plant's pose, the fire model); the tracker places
-what it saw with the vehicle's *estimate* (autopilot/payload/fire_detection.py), so GNSS error
-shows up in where fires are reported. Everything the ground station should hear goes to
-:meth:`drain` as :class:`FireReported` and :class:`PhotoTaken` (the MAVLink camera
-component turns them into messages).
+The camera and the gimbal are devices (sim/thermal_camera.py and sim/gimbal.py in SITL):
+the stack sends the gimbal its target (:attr:`FirePayload.gimbal`), hears its angles
+(:meth:`FirePayload.on_gimbal_attitude`), triggers detector frames (:meth:`update`) and
+receives :class:`~autopilot.msg.camera.CameraFrame` measurements (:meth:`on_frame`) with
+no truth in them. The tracker places what the camera saw with the vehicle's *estimate*
+(autopilot/payload/fire_detection.py), so GNSS error shows up in where fires are reported.
+Everything the ground station should hear goes to :meth:`drain` as :class:`FireReported`
+and :class:`PhotoTaken` (the MAVLink camera component turns them into messages).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from autopilot.lib.geodesy import GeoOrigin
-from autopilot.lib.rotation import euler_from_quat
+from autopilot.msg.camera import CameraFrame, CameraInfo, GimbalAttitude
 from autopilot.msg.estimate import Estimate
 from autopilot.payload.fire_detection import DetectionRecord, DetectionTracker, FireTrack
-from sim.gimbal import Gimbal
-from sim.thermal_camera import FireField, ThermalCamera, ThermalCameraParams, camera_pose
+from autopilot.payload.gimbal_control import GimbalController
 
 Vec3 = tuple[float, float, float]
+TerrainMap = Callable[[float, float], float]
+"""(n_m, e_m) -> ground height in metres up from home's ground: the a-priori map."""
 
 CMD_DO_DIGICAM_CONTROL = 203
 CMD_DO_MOUNT_CONTROL = 205
@@ -39,7 +43,6 @@ CAMERA_COMMANDS = frozenset({CMD_DO_DIGICAM_CONTROL, CMD_DO_SET_CAM_TRIGG_DIST,
                              CMD_IMAGE_STOP_CAPTURE, CMD_VIDEO_START_CAPTURE,
                              CMD_VIDEO_STOP_CAPTURE})  # fmt: skip
 PAYLOAD_COMMANDS = GIMBAL_COMMANDS | CAMERA_COMMANDS
-GIMBAL_STEP_US = 20_000
 MIN_DETECTION_HEIGHT_M = 10.0
 """Frames are evaluated from this height above ground (the vehicle's own estimate): lower,
 the footprint is a few metres wide and the camera sees mostly the take-off pad, where
@@ -73,22 +76,28 @@ class PhotoTaken:
 PayloadReport = FireReported | PhotoTaken
 
 
+def flat_ground(n_m: float, e_m: float) -> float:
+    """The map with no terrain data: flat ground at home's ground level."""
+    return 0.0
+
+
 class FirePayload:
-    """Gimbal + thermal camera + tracker; ``update`` once per outer tick."""
+    """Gimbal control + detector trigger + tracker; ``update`` once per outer tick, then
+    ``on_frame`` with the frame it triggered (if the camera delivers one)."""
 
     def __init__(
         self,
         origin: GeoOrigin,
-        fire: FireField | None,
-        rng: np.random.Generator,
-        camera: ThermalCameraParams | None = None,
+        camera: CameraInfo | None = None,
+        terrain: TerrainMap = flat_ground,
         report_every_s: float = 5.0,
     ) -> None:
         self.origin = origin
-        self.fire = fire
-        self.camera_params = camera if camera is not None else ThermalCameraParams()
-        self.camera = ThermalCamera(self.camera_params, rng)
-        self.gimbal = Gimbal()
+        self.camera = camera if camera is not None else CameraInfo()
+        """The camera's description (its data sheet), for geolocation and CAMERA_INFORMATION."""
+        self.terrain = terrain
+        """The a-priori terrain map handed at start, read at the *estimated* position."""
+        self.gimbal = GimbalController()
         self.tracker = DetectionTracker(origin)
         self.report_every_s = report_every_s
         """A confirmed track is reported again at most this often while it is seen."""
@@ -161,36 +170,36 @@ class FirePayload:
         self._photos_left = 0
 
     # ---- per tick -------------------------------------------------------------------------
-    def update(
-        self,
-        now_us: int,
-        pos_ned_m: Vec3,
-        quat_wxyz: tuple[float, float, float, float],
-        est: Estimate,
-        ground_up_m: float,
-        airborne: bool,
-    ) -> None:
-        """Step the gimbal; take a thermal frame when one is due (only in the air)."""
-        if now_us >= self._next_gimbal_us:
-            _, _, yaw = euler_from_quat(quat_wxyz)
-            self.gimbal.step(GIMBAL_STEP_US * 1e-6, yaw)
-            self._next_gimbal_us = now_us + GIMBAL_STEP_US
+    def on_gimbal_attitude(self, attitude: GimbalAttitude) -> None:
+        """The gimbal device reported its angles (photos and geolocation use them)."""
+        self.gimbal.on_attitude(attitude)
+
+    def update(self, now_us: int, est: Estimate, airborne: bool) -> bool:
+        """Take photos when due; True when a detector frame is due (the caller triggers
+        the camera and hands the frame to :meth:`on_frame`): in the air, at the camera's
+        frame rate, from :data:`MIN_DETECTION_HEIGHT_M` above the mapped ground."""
         self._photo_due(now_us, est)
-        if not airborne or self.fire is None or now_us < self._next_frame_us:
-            return
-        if -est.pos_ned_m[2] - ground_up_m < MIN_DETECTION_HEIGHT_M:
-            return
-        self._next_frame_us = now_us + self.camera_params.frame_interval_us
-        _, _, yaw = euler_from_quat(quat_wxyz)
-        g = self.gimbal.state
-        pose = camera_pose(pos_ned_m, yaw, g.yaw_rad, g.pitch_rad)
-        t_s = now_us * 1e-6
-        frame = self.camera.capture(t_s, pose, ground_up_m, self.fire)
+        if not airborne or now_us < self._next_frame_us:
+            return False
+        if -est.pos_ned_m[2] - self._ground_up_m(est) < MIN_DETECTION_HEIGHT_M:
+            return False
+        self._next_frame_us = now_us + self.camera.frame_interval_us
+        return True
+
+    def _ground_up_m(self, est: Estimate) -> float:
+        n, e, _ = est.pos_ned_m
+        return self.terrain(n, e)
+
+    def on_frame(self, frame: CameraFrame, est: Estimate) -> None:
+        """Geolocate and track a frame's hot spots; queue the reports of confirmed fires."""
         self.frames += 1
-        if not frame.detections:
+        if not frame.hot_spots:
             return
+        now_us = frame.time_us
+        t_s = now_us * 1e-6
+        ground_up_m = self._ground_up_m(est)
         n_before = len(self.tracker.records)
-        events = self.tracker.process_frame(frame, est, g, self.camera_params, ground_up_m)
+        events = self.tracker.process_frame(frame, est, self.camera, ground_up_m)
         new_ids = {ev.track.track_id for ev in events}
         tracks = {t.track_id: t for t in self.tracker.tracks}
         for rec in self.tracker.records[n_before:]:
@@ -222,7 +231,7 @@ class FirePayload:
         self.photos += 1
         n, e, d = est.pos_ned_m
         lat, lon, alt = self.origin.to_geodetic(n, e, d)
-        g = self.gimbal.state
+        g = self.gimbal.attitude
         yaw = est.yaw_rad + g.yaw_rad
         pitch = g.pitch_rad
         cy, sy, cp, sp = (

@@ -26,6 +26,7 @@ from autopilot.estimation.ekf import Ekf, EkfParams
 from autopilot.estimation.estimator import DragWindEstimator, NavEstimator
 from autopilot.lib.clock import US_PER_S, RateDivider, SimClock
 from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
+from autopilot.lib.rotation import euler_from_quat
 from autopilot.mavlink.camera_component import MAV_COMP_ID_CAMERA, CameraComponent
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import (
@@ -64,6 +65,7 @@ from autopilot.payload.payload import (
 )
 from autopilot.sitl.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjection
 from autopilot.sitl.flight_log import FlightLog
+from autopilot.sitl.payload_sim import PayloadSim
 from autopilot.sitl.telemetry_source import VehicleTelemetry
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
 from sim.plant import PlantState, initial_state, stepper
@@ -202,9 +204,18 @@ class Vehicle:
             None
         )
         """The mission as the ground station sent it (the executor may fly it rerouted)."""
-        self.payload = FirePayload(
-            config.home, _fire_model(scenario, fire_seed), np.random.default_rng(camera_seed)
+        self.payload_sim = PayloadSim(
+            _fire_model(scenario, fire_seed),
+            np.random.default_rng(camera_seed),
+            self.world.terrain_height_m,
         )
+        """The camera and gimbal devices over the true fire (the simulator side)."""
+        self.payload = FirePayload(
+            config.home, self.payload_sim.camera_params.info(), self.world.terrain_height_m
+        )
+        """The stack's payload. Its terrain map is the scenario's terrain, handed over
+        whole as the a-priori map the vehicle carries (an exact map: flat in the shipped
+        scenarios)."""
         self.commander.attach_fire_payload(self.payload.tracker, self.payload.gimbal)
         self.telemetry = VehicleTelemetry(self)
         self.links = [
@@ -223,7 +234,7 @@ class Vehicle:
         self.camera = CameraComponent(
             config.sysid, len(self.links), self._camera_command, self._camera_capture_state,
             lambda i, frame: self.links[i].send_frame(frame), config.home.alt_m,
-            self.payload.camera_params,
+            self.payload.camera,
         )  # fmt: skip
         """The thermal camera as MAVLink component 100 (camera protocol, detections)."""
         for i, link in enumerate(self.links):
@@ -335,10 +346,9 @@ class Vehicle:
             self._command_self(MAV_CMD_NAV_LAND, (math.nan,) * 7, est, now)
             self.broadcast_statustext(SEV_CRITICAL, "Failsafe: motor failure, landing")
         s = self.plant
-        self.payload.update(
-            now, s.pos_ned_m, s.quat_wxyz, est, self.world.terrain_height_m(*est.pos_ned_m[:2]),
-            airborne and not s.on_ground,
-        )  # fmt: skip
+        _, _, yaw = euler_from_quat(s.quat_wxyz)
+        in_air = airborne and not s.on_ground
+        self.payload_sim.tick(self.payload, now, s.pos_ned_m, yaw, est, in_air)
         self._flush_payload()
         if not s.on_ground:
             self.ever_airborne = True
@@ -596,7 +606,7 @@ class Vehicle:
                     f"Fire {t.track_id} at {t.lat_deg:.6f}, {t.lon_deg:.6f} "
                     f"({t.max_confidence:.0%})",
                 )
-            g = self.payload.gimbal.state
+            g = self.payload.gimbal.attitude
             self.camera.report(rep, now, self.estimate.yaw_rad + g.yaw_rad, g.pitch_rad)
 
     def _camera_command(self, command: int, params: tuple[float, ...]) -> bool:
@@ -629,7 +639,8 @@ class Vehicle:
         from autopilot.payload.fire_detection import save_detections_csv
 
         save_detections_csv(log_dir / "detections.csv", self.payload.tracker.records)
-        fire = self.payload.fire
+        self.payload_sim.save_truth(log_dir)
+        fire = self.payload_sim.fire
         from sim.fire import FireModel, save_fire_npz
 
         if isinstance(fire, FireModel):

@@ -42,9 +42,9 @@ import numpy.typing as npt
 from shapely.geometry import Polygon
 
 from autopilot.lib.config_error import ConfigError
-from autopilot.payload.fire_detection import DetectionRecord
 from autopilot.sitl.flight_log import COLUMNS
 from autopilot.tools.coverage import achieved_coverage, planned_coverage, survey_lines
+from autopilot.tools.detection_truth import ScoredDetection, join_truth
 from sim.world import Scenario, ScenarioError, load_scenario
 
 FloatArray = npt.NDArray[np.float64]
@@ -143,17 +143,17 @@ def takeoff_time_s(log: Log) -> float:
     return float(log["time_s"][air[0]]) if air.size else math.nan
 
 
-def first_detection_s(records: Sequence[DetectionRecord]) -> float:
+def first_detection_s(records: Sequence[ScoredDetection]) -> float:
     """Time of the first detection that is a fire, not a false alarm (NaN: none)."""
     return min((r.time_s for r in records if not r.false_alarm), default=math.nan)
 
 
 def first_confirmed_fire_s(
-    records: Sequence[DetectionRecord], confirm_count: int = CONFIRM_COUNT
+    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
 ) -> float:
     """When the first track holding a real fire detection reached ``confirm_count``
     detections: the time the vehicle reports "Fire N at ..." (NaN: never)."""
-    by_track: dict[int, list[DetectionRecord]] = {}
+    by_track: dict[int, list[ScoredDetection]] = {}
     for r in sorted(records, key=lambda r: r.time_s):
         by_track.setdefault(r.track_id, []).append(r)
     times = [
@@ -177,7 +177,7 @@ class TrackCounts:
 
 
 def track_counts(
-    records: Sequence[DetectionRecord], confirm_count: int = CONFIRM_COUNT
+    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
 ) -> TrackCounts:
     by_track: dict[int, list[bool]] = {}
     for r in records:
@@ -230,7 +230,7 @@ class DetectionGeometry:
 
 
 def join_detections(
-    records: Sequence[DetectionRecord], log: Log, est_eph_m: FloatArray
+    records: Sequence[ScoredDetection], log: Log, est_eph_m: FloatArray
 ) -> DetectionGeometry:
     """Match each real fire detection to the log row with its time (the payload runs in the
     outer tick that logs the row). ``est_eph_m`` has one value per log row. Raises
@@ -270,7 +270,8 @@ class Flight:
     """What one headless flight left behind."""
 
     log: dict[str, FloatArray]
-    records: tuple[DetectionRecord, ...]
+    records: tuple[ScoredDetection, ...]
+    """The stack's detection records joined with the simulator's truth of each hot spot."""
     est_eph_m: FloatArray
     """The estimate's eph at every log row (the flight log does not keep it)."""
     sim_s: float
@@ -319,7 +320,7 @@ def fly(
     ign = min((i.time_s for i in fire.ignitions), default=math.nan) if fire else math.nan
     return Flight(
         log={c: arr[:, i] for i, c in enumerate(COLUMNS)},
-        records=tuple(v.payload.tracker.records),
+        records=tuple(join_truth(v.payload.tracker.records, v.payload_sim.truth)),
         est_eph_m=np.asarray(eph, dtype=float),
         sim_s=v.now_us * 1e-6,
         wall_s=wall,

@@ -1,8 +1,10 @@
 """What a log directory holds, read and checked once for the flight report.
 
-``hexsitl report`` draws from four files written by different parts of the program: the
+``hexsitl report`` draws from five files written by different parts of the program: the
 flight log (always), ``run.json`` (which scenario and home the run used), ``fire.npz``
-(the fire's state over time) and ``detections.csv`` (what the thermal camera reported).
+(the fire's state over time), ``detections.csv`` (what the vehicle made of the thermal
+camera's hot spots) and ``detections_truth.csv`` (what the simulator knows each hot spot
+really was, joined to the detections by frame time and hot-spot index).
 Each optional file that is absent just leaves its plots out; a file that is present but
 malformed raises :class:`ConfigError` naming the file and the field, because a report that
 silently drops half of its content is worse than a clear message.
@@ -22,6 +24,7 @@ from autopilot.lib.config_error import ConfigError
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.payload.fire_detection import CSV_COLUMNS
 from autopilot.sitl.flight_log import COLUMNS, load_flight_log
+from autopilot.tools.detection_truth import TRUTH_FILE
 from sim.world import Scenario, ScenarioError, World, default_scenario, load_scenario
 
 FLIGHT_LOG = "flight_log.npz"
@@ -34,6 +37,8 @@ NON_FUEL, UNBURNED, BURNING, BURNED = 0, 1, 2, 3
 
 DETECTION_COLUMNS: tuple[str, ...] = CSV_COLUMNS
 """detections.csv as autopilot/payload/fire_detection.py writes it."""
+TRUTH_COLUMNS: tuple[str, ...] = ("false_alarm", "true_n_m", "true_e_m")
+"""Joined from detections_truth.csv (sim/thermal_camera.py): NaN when it is absent."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,9 +100,12 @@ class FireHistory:
 
 @dataclass(frozen=True, slots=True)
 class Detections:
-    """detections.csv as arrays of equal length, sorted by time."""
+    """detections.csv joined with its truth, as arrays of equal length, sorted by time."""
 
     columns: dict[str, np.ndarray]
+    """:data:`DETECTION_COLUMNS` and :data:`TRUTH_COLUMNS`."""
+    has_truth: bool = True
+    """False: no detections_truth.csv (no error, no false alarms known)."""
 
     def __len__(self) -> int:
         return int(self.columns["time_s"].size)
@@ -151,6 +159,12 @@ def load_inputs(log_dir: Path, scenario_override: Path | None = None) -> ReportI
     dets = _detections(log_dir / DETECTIONS) if (log_dir / DETECTIONS).is_file() else None
     if dets is not None and len(dets) == 0:
         notes.append(f"{DETECTIONS} is empty: nothing was detected")
+    if dets is not None:
+        if (log_dir / TRUTH_FILE).is_file():
+            dets = _join_truth(dets, log_dir / TRUTH_FILE)
+        else:
+            dets = _no_truth(dets)
+            notes.append(f"no {TRUTH_FILE}: detection errors and false alarms are unknown")
     return ReportInputs(log_dir, log, run, scenario, fire, dets, tuple(notes))
 
 
@@ -245,7 +259,42 @@ def _detections(path: Path) -> Detections:
         raise ConfigError(f"LOG_DIR: {path}: {exc}") from None
     a = np.asarray(rows, dtype=float).reshape(-1, len(DETECTION_COLUMNS))
     a = a[np.argsort(a[:, 0], kind="stable")]
-    return Detections({c: a[:, i] for i, c in enumerate(DETECTION_COLUMNS)})
+    return Detections({c: a[:, i] for i, c in enumerate(DETECTION_COLUMNS)}, has_truth=False)
+
+
+def _no_truth(dets: Detections) -> Detections:
+    nan = np.full(len(dets), np.nan)
+    cols = dict(dets.columns, false_alarm=np.zeros(len(dets)), true_n_m=nan, true_e_m=nan.copy())
+    return Detections(cols, has_truth=False)
+
+
+def _join_truth(dets: Detections, path: Path) -> Detections:
+    """The truth columns of each detection, matched on (frame time in us, hot-spot index)."""
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            truth = {
+                (round(float(r["time_s"]) * 1e6), int(r["hot_spot"])): (
+                    1.0 if r["false_alarm"] == "1" else 0.0,
+                    _number(r["true_n_m"]),
+                    _number(r["true_e_m"]),
+                )
+                for r in csv.DictReader(f)
+            }
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigError(f"LOG_DIR: {path}: {exc!r}") from None
+    c = dets.columns
+    rows = []
+    for t, k in zip(c["time_s"].tolist(), c["hot_spot"].tolist(), strict=True):
+        row = truth.get((round(t * 1e6), int(k)))
+        if row is None:
+            raise ConfigError(
+                f"LOG_DIR: {path}: no row for the detection at {t!r} s, hot spot {int(k)}"
+            )
+        rows.append(row)
+    a = np.asarray(rows, dtype=float).reshape(-1, len(TRUTH_COLUMNS))
+    cols = dict(c)
+    cols.update({name: a[:, i] for i, name in enumerate(TRUTH_COLUMNS)})
+    return Detections(cols, has_truth=True)
 
 
 def _number(text: str | None) -> float:

@@ -79,7 +79,7 @@ def true_fire() -> FireModel:
 
     scenario = load_scenario(FIRE_SCENARIO)
     v = Vehicle(VehicleConfig(seed=SEED, scenario=scenario, home=scenario.home))
-    fire = v.payload.fire
+    fire = v.payload_sim.fire
     assert isinstance(fire, FireModel)
     return fire
 

@@ -94,8 +94,7 @@ def fire(track_id: int = 4, new: bool = True) -> FireReported:
         488.0, 650.04, 0.871, True,
     )  # fmt: skip
     rec = DetectionRecord(
-        12.5, 200.0, -300.0, 201.0, -301.0, 47.39954, 8.5416, 488.0, 0.871, 650.0, False,
-        track_id,
+        12.5, 0, 201.0, -301.0, 47.39954, 8.5416, 488.0, 0.871, 650.0, track_id,
     )  # fmt: skip
     return FireReported(12_500_000, track, new, rec)
 

@@ -14,7 +14,7 @@ import pytest
 from shapely.geometry import box
 
 from autopilot.lib.config_error import ConfigError
-from autopilot.payload.fire_detection import DetectionRecord
+from autopilot.payload.fire_detection import CSV_COLUMNS, DetectionRecord
 from autopilot.tools.bench_fire import (
     Flight,
     add_arguments,
@@ -34,6 +34,9 @@ from autopilot.tools.bench_fire import (
     takeoff_time_s,
     track_counts,
 )
+from autopilot.tools.detection_truth import ScoredDetection, load_scored
+from autopilot.tools.report_inputs import load_inputs
+from sim.thermal_camera import TRUTH_COLUMNS
 from sim.world import load_scenario
 
 
@@ -43,10 +46,10 @@ def rec(
     false_alarm: bool = False,
     true_ne: tuple[float, float] = (0.0, 0.0),
     reported_ne: tuple[float, float] = (0.0, 0.0),
-) -> DetectionRecord:
-    return DetectionRecord(
-        t, *true_ne, *reported_ne, 47.0, 8.0, 488.0, 0.9, 800.0, false_alarm, track
-    )
+) -> ScoredDetection:
+    """A stack record joined with its truth (as the bench scores them)."""
+    r = DetectionRecord(t, 0, *reported_ne, 47.0, 8.0, 488.0, 0.9, 800.0, track)
+    return ScoredDetection(r, false_alarm, *true_ne)
 
 
 # track 1: two false alarms (a false track); track 2: fire at 3 s and 5 s (confirmed at
@@ -237,3 +240,28 @@ def test_thirty_seconds_of_the_survey_flight(tmp_path: Path) -> None:
     assert np.all(np.isfinite(f.est_eph_m)) and np.all(f.est_eph_m[air] > 0.0)
     assert f.ignition_s == 0.0
     assert (tmp_path / "flight_log.npz").is_file() and (tmp_path / "run.json").is_file()
+
+
+def test_the_stack_logs_no_truth_and_the_join_reproduces_the_scores(tmp_path: Path) -> None:
+    # 150 s of the survey: the fire comes into view at ~139 s (seed 0). The stack's
+    # detections.csv has no truth column; the simulator's detections_truth.csv has them;
+    # joined from the files they give the same records and figures as in memory.
+    path = demo_scenario_path()
+    f = fly(load_scenario(path), path, demo_plan_path(), 0, max_sim_s=150.0, log_dir=tmp_path)
+    assert len(f.records) > 0 and any(not r.false_alarm for r in f.records)
+    header = (tmp_path / "detections.csv").read_text().splitlines()[0].split(",")
+    assert header == list(CSV_COLUMNS)
+    assert not set(header) & {"false_alarm", "true_n_m", "true_e_m"}
+    truth_header = (tmp_path / "detections_truth.csv").read_text().splitlines()[0]
+    assert truth_header.split(",") == list(TRUTH_COLUMNS)
+    joined = load_scored(tmp_path)
+    assert tuple(joined) == f.records
+    area = box(100.0, -400.0, 300.0, -200.0)
+    mem = score_flight("degraded", 0, f, area, 1.0, [])
+    disk = score_flight("degraded", 0, replace(f, records=tuple(joined)), area, 1.0, [])
+    assert mem == disk and mem.error.count == mem.detections > 0
+    # the report reads the same errors through its own join
+    dets = load_inputs(tmp_path).detections
+    assert dets is not None and dets.has_truth
+    g = join_detections(f.records, f.log, f.est_eph_m)
+    assert np.sort(dets.error_m[~dets.false_alarm]) == pytest.approx(np.sort(g.error_m))

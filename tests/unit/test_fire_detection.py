@@ -1,9 +1,11 @@
-"""Fire geolocation from the vehicle's own estimate (round trip, estimate errors carried
-into reported positions, hand-computed error budget) and the detection tracker / CSV."""
+"""Fire geolocation from the vehicle's own estimate (round trip through the simulator's
+camera, estimate errors carried into reported positions, hand-computed error budget) and
+the detection tracker / CSV. The stack side sees only CameraFrame measurements."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -14,28 +16,31 @@ from hypothesis import strategies as st
 
 from autopilot.lib.geodesy import PX4_SITL_HOME
 from autopilot.lib.rotation import quat_from_euler
+from autopilot.msg.camera import CameraFrame, GimbalAttitude, HotSpot
 from autopilot.msg.estimate import Estimate
 from autopilot.payload.fire_detection import (
     CSV_COLUMNS,
+    DetectionRecord,
     DetectionTracker,
     geolocate,
     load_detections_csv,
     save_detections_csv,
 )
-from sim.gimbal import GimbalState, GimbalTarget
+from autopilot.payload.geolocation import CameraPose
+from sim.thermal_camera import CameraPose as TruePose
 from sim.thermal_camera import (
-    CameraPose,
-    Detection,
+    HotSpotTruth,
     ThermalCameraParams,
-    ThermalFrame,
-    camera_pose,
     capture_frame,
-    footprint,
     ground_to_pixel,
     pixel_to_ground,
+    split_frame,
 )
+from sim.thermal_camera import camera_pose as true_camera_pose
 
 CAM = ThermalCameraParams(false_alarms_per_frame=0.0)
+INFO = CAM.info()
+"""The stack's description of the same camera."""
 DEG = math.pi / 180.0
 ORIGIN = PX4_SITL_HOME
 
@@ -64,20 +69,22 @@ def estimate(
     return Estimate(0, pos, zero, q, roll, pitch, yaw, zero, (0.0, 0.0, -9.81))
 
 
-def gimbal(pitch_deg: float, yaw_deg: float = 0.0) -> GimbalState:
-    p, y = pitch_deg * DEG, yaw_deg * DEG
-    return GimbalState(p, y, GimbalTarget(p, y))
+def gimbal(pitch_deg: float, yaw_deg: float = 0.0) -> GimbalAttitude:
+    """The gimbal's report: encoder angles."""
+    return GimbalAttitude(0, pitch_deg * DEG, yaw_deg * DEG)
 
 
-def one_detection(pose: CameraPose, n: float, e: float, seed: int = 0) -> ThermalFrame:
+def one_detection(
+    pose: TruePose, n: float, e: float, gimbal_att: GimbalAttitude, seed: int = 0
+) -> tuple[CameraFrame, tuple[HotSpotTruth, ...]]:
+    """The simulator's frame of one burning cell at (n, e), split into measurement + truth."""
     fire = FakeFire([(n, e, 2000.0, 1000.0)])
     frame = capture_frame(CAM, pose, 0.0, fire, 12.5, np.random.default_rng(seed))
     assert len(frame.detections) == 1
-    return frame
+    return split_frame(frame, 12_500_000, gimbal_att)
 
 
-def det_at(n: float, e: float, false_alarm: bool = False) -> Detection:
-    return Detection(320.0, 256.0, 700.0, 0.9, false_alarm, n, e)
+SPOT = HotSpot(320.0, 256.0, 700.0, 0.9)
 
 
 # --- geolocation ----------------------------------------------------------------------------
@@ -108,15 +115,18 @@ def test_perfect_estimate_geolocates_the_fire_where_it_is(
     # Image corners descend >= ~20° here, so every pixel sees ground within 500 m.
     pos = (40.0, -25.0, -height)
     gs = gimbal(g_pitch, g_yaw)
-    true_pose = camera_pose(pos, yaw, gs.yaw_rad, gs.pitch_rad)
+    true_pose = true_camera_pose(pos, yaw, gs.yaw_rad, gs.pitch_rad)
     g = pixel_to_ground(u, v, CAM, true_pose, 0.0)
     assert g is not None
-    frame = one_detection(true_pose, g[0], g[1])
+    frame, truth = one_detection(true_pose, g[0], g[1], gs)
     tracker = DetectionTracker(ORIGIN, confirm_count=1)
-    events = tracker.process_frame(frame, estimate(pos, roll, pitch, yaw), gs, CAM, 0.0)
+    events = tracker.process_frame(frame, estimate(pos, roll, pitch, yaw), INFO, 0.0)
     (rec,) = tracker.records
     assert (rec.reported_n_m, rec.reported_e_m) == pytest.approx(g, abs=1e-6)
-    assert (rec.true_n_m, rec.true_e_m) == g
+    # the truth stays with the simulator, on the same key (frame time, hot-spot index)
+    (tru,) = truth
+    assert (rec.time_s, rec.hot_spot) == (tru.time_s, tru.hot_spot) == (12.5, 0)
+    assert (tru.true_n_m, tru.true_e_m) == g and not tru.false_alarm
     assert len(events) == 1 and events[0].track.count == 1
 
 
@@ -134,12 +144,12 @@ def test_estimate_3_m_north_moves_the_report_3_m_north(
     # same heading and height, flat ground: the ray is translated, so is its ground hit
     pos = (0.0, 0.0, -60.0)
     gs = gimbal(g_pitch, g_yaw)
-    true_pose = camera_pose(pos, yaw, gs.yaw_rad, gs.pitch_rad)
+    true_pose = true_camera_pose(pos, yaw, gs.yaw_rad, gs.pitch_rad)
     g = pixel_to_ground(u, v, CAM, true_pose, 0.0)
     assert g is not None
-    frame = one_detection(true_pose, g[0], g[1])
+    frame, _ = one_detection(true_pose, g[0], g[1], gs)
     tracker = DetectionTracker(ORIGIN)
-    tracker.process_frame(frame, estimate((3.0, 0.0, -60.0), yaw=yaw), gs, CAM, 0.0)
+    tracker.process_frame(frame, estimate((3.0, 0.0, -60.0), yaw=yaw), INFO, 0.0)
     (rec,) = tracker.records
     assert rec.reported_n_m - g[0] == pytest.approx(3.0, abs=1e-6)
     assert rec.reported_e_m - g[1] == pytest.approx(0.0, abs=1e-6)
@@ -148,9 +158,9 @@ def test_estimate_3_m_north_moves_the_report_3_m_north(
 def test_heading_error_moves_an_oblique_detection_sideways() -> None:
     # gimbal -45° at 50 m: the image centre sees the ground 50 / tan45° = 50 m ahead (north).
     # A 2° heading error swings it on a 50 m circle: chord 2 * 50 * sin(1°) = 1.745 m
-    true_pose = CameraPose((0.0, 0.0, -50.0), 0.0, -45 * DEG)
+    true_pose = TruePose((0.0, 0.0, -50.0), 0.0, -45 * DEG)
     est_pose = CameraPose((0.0, 0.0, -50.0), 2 * DEG, -45 * DEG)
-    g = geolocate(320.0, 256.0, CAM, est_pose, 0.0)
+    g = geolocate(320.0, 256.0, INFO, est_pose, 0.0)
     assert pixel_to_ground(320.0, 256.0, CAM, true_pose, 0.0) == pytest.approx((50.0, 0.0))
     assert g is not None
     assert math.dist(g, (50.0, 0.0)) == pytest.approx(1.745, abs=1e-3)
@@ -161,28 +171,30 @@ def test_height_error_matters_only_off_nadir() -> None:
     # estimate 2 m too high (52 m): nadir centre -> no error; at -45° the hit moves out by
     # dh / tan(45°) = 2 m (52 m ahead instead of 50)
     center = (320.0, 256.0)
-    nad = geolocate(*center, CAM, CameraPose((0.0, 0.0, -52.0), 0.0, -90 * DEG), 0.0)
-    obl = geolocate(*center, CAM, CameraPose((0.0, 0.0, -52.0), 0.0, -45 * DEG), 0.0)
+    nad = geolocate(*center, INFO, CameraPose((0.0, 0.0, -52.0), 0.0, -90 * DEG), 0.0)
+    obl = geolocate(*center, INFO, CameraPose((0.0, 0.0, -52.0), 0.0, -45 * DEG), 0.0)
     assert nad == pytest.approx((0.0, 0.0), abs=1e-9)
     assert obl == pytest.approx((52.0, 0.0))
     # 70 m above home over ground 20 m up is 50 m above it: the hit is 50 m ahead
-    raised = geolocate(*center, CAM, CameraPose((0.0, 0.0, -70.0), 0.0, -45 * DEG), 20.0)
+    raised = geolocate(*center, INFO, CameraPose((0.0, 0.0, -70.0), 0.0, -45 * DEG), 20.0)
     assert raised == pytest.approx((50.0, 0.0))
 
 
 def test_unlocatable_detections_are_counted_not_recorded() -> None:
-    frame = one_detection(CameraPose((0.0, 0.0, -50.0), 0.0, -90 * DEG), 0.0, 0.0)
+    pose = TruePose((0.0, 0.0, -50.0), 0.0, -90 * DEG)
+    frame, _ = one_detection(pose, 0.0, 0.0, gimbal(-90))
     tracker = DetectionTracker(ORIGIN)
     # the estimate puts the vehicle 1 m under the ground: no ray can meet it
-    assert tracker.process_frame(frame, estimate((0.0, 0.0, 1.0)), gimbal(-90), CAM, 0.0) == []
+    assert tracker.process_frame(frame, estimate((0.0, 0.0, 1.0)), INFO, 0.0) == []
     assert tracker.unlocated == 1 and tracker.records == []
     # beyond max range under the estimate: a level ray grazing to 2 km is refused
-    assert geolocate(320.0, 256.0, CAM, CameraPose((0.0, 0.0, -50.0), 0.0, -1 * DEG), 0.0) is None
+    far = CameraPose((0.0, 0.0, -50.0), 0.0, -1 * DEG)
+    assert geolocate(320.0, 256.0, INFO, far, 0.0) is None
 
 
 def test_reported_lat_lon_alt_use_the_home_origin_and_ground_height() -> None:
     tracker = DetectionTracker(ORIGIN, confirm_count=1)
-    tracker.add(5.0, det_at(100.0, -50.0), 100.0, -50.0, ground_up_m=12.0)
+    tracker.add(5.0, 0, SPOT, 100.0, -50.0, ground_up_m=12.0)
     (rec,) = tracker.records
     assert ORIGIN.to_ned(rec.reported_lat_deg, rec.reported_lon_deg, rec.reported_alt_m) == (
         pytest.approx((100.0, -50.0, -12.0), abs=1e-6)
@@ -197,13 +209,13 @@ def test_reported_lat_lon_alt_use_the_home_origin_and_ground_height() -> None:
 
 def test_tracker_links_within_radius_and_separates_beyond() -> None:
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
-    assert tr.add(1.0, det_at(0.0, 0.0), 0.0, 0.0, 0.0) is None  # tentative
-    ev = tr.add(1.5, det_at(10.0, 0.0), 10.0, 0.0, 0.0)  # 10 m from (0, 0): links, confirms
+    assert tr.add(1.0, 0, SPOT, 0.0, 0.0, 0.0) is None  # tentative
+    ev = tr.add(1.5, 0, SPOT, 10.0, 0.0, 0.0)  # 10 m from (0, 0): links, confirms
     assert ev is not None and ev.time_s == 1.5
     assert (ev.track.track_id, ev.track.count, ev.track.n_m, ev.track.e_m) == (1, 2, 5.0, 0.0)
     assert (ev.track.first_seen_s, ev.track.last_seen_s) == (1.0, 1.5)
-    assert tr.add(2.0, det_at(26.0, 0.0), 26.0, 0.0, 0.0) is None  # 16 m from (10, 0): new
-    assert tr.add(2.5, det_at(8.0, 1.0), 8.0, 1.0, 0.0) is None  # joins 1 again: no new event
+    assert tr.add(2.0, 0, SPOT, 26.0, 0.0, 0.0) is None  # 16 m from (10, 0): new
+    assert tr.add(2.5, 0, SPOT, 8.0, 1.0, 0.0) is None  # joins 1 again: no new event
     tracks = tr.tracks
     assert [(t.track_id, t.count, t.confirmed) for t in tracks] == [(1, 3, True), (2, 1, False)]
     assert (tracks[0].n_m, tracks[0].e_m) == pytest.approx((6.0, 1.0 / 3.0))  # (0+10+8)/3
@@ -216,7 +228,7 @@ def test_a_fire_wider_than_the_radius_stays_one_track() -> None:
     # a 100 m line of detections 10 m apart: each is 10 m from the previous one, so all
     # link (the old mean-based tracker made a new track whenever the mean fell 15 m behind)
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
-    events = [tr.add(0.5 * k, det_at(10.0 * k, 0.0), 10.0 * k, 0.0, 0.0) for k in range(11)]
+    events = [tr.add(0.5 * k, 0, SPOT, 10.0 * k, 0.0, 0.0) for k in range(11)]
     assert [ev is not None for ev in events] == [False, True] + [False] * 9  # announced once
     (only,) = tr.tracks
     assert (only.track_id, only.count, only.n_m) == (1, 11, pytest.approx(50.0))  # 550 / 11
@@ -225,25 +237,25 @@ def test_a_fire_wider_than_the_radius_stays_one_track() -> None:
 
 def test_linking_is_by_the_nearest_detection_not_the_mean() -> None:
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=1)
-    tr.add(0.0, det_at(0.0, 0.0), 0.0, 0.0, 0.0)
-    tr.add(0.1, det_at(0.0, 14.0), 0.0, 14.0, 0.0)  # 14 m: track 1, mean now (0, 7)
-    tr.add(0.2, det_at(0.0, 28.0), 0.0, 28.0, 0.0)  # 21 m from the mean, 14 m from (0, 14)
+    tr.add(0.0, 0, SPOT, 0.0, 0.0, 0.0)
+    tr.add(0.1, 0, SPOT, 0.0, 14.0, 0.0)  # 14 m: track 1, mean now (0, 7)
+    tr.add(0.2, 0, SPOT, 0.0, 28.0, 0.0)  # 21 m from the mean, 14 m from (0, 14)
     assert [(t.track_id, t.count) for t in tr.tracks] == [(1, 3)]
-    tr.add(0.3, det_at(0.0, 43.5), 0.0, 43.5, 0.0)  # 15.5 m from (0, 28): beyond, new
+    tr.add(0.3, 0, SPOT, 0.0, 43.5, 0.0)  # 15.5 m from (0, 28): beyond, new
     assert [(t.track_id, t.count) for t in tr.tracks] == [(1, 3), (2, 1)]
 
 
 def test_a_detection_between_two_tracks_merges_them_into_the_older() -> None:
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
-    tr.add(1.0, Detection(320.0, 256.0, 600.0, 0.5, False, 0.0, 0.0), 0.0, 0.0, 0.0)
-    tr.add(2.0, Detection(320.0, 256.0, 700.0, 0.6, False, 0.0, 0.0), 0.0, 4.0, 0.0)  # 1
-    tr.add(3.0, Detection(320.0, 256.0, 900.0, 0.7, False, 0.0, 0.0), 0.0, 24.0, 0.0)  # 2
-    ev = tr.add(4.0, Detection(320.0, 256.0, 800.0, 0.95, False, 0.0, 0.0), 0.0, 30.0, 0.0)
+    tr.add(1.0, 0, HotSpot(320.0, 256.0, 600.0, 0.5), 0.0, 0.0, 0.0)
+    tr.add(2.0, 0, HotSpot(320.0, 256.0, 700.0, 0.6), 0.0, 4.0, 0.0)  # 1
+    tr.add(3.0, 0, HotSpot(320.0, 256.0, 900.0, 0.7), 0.0, 24.0, 0.0)  # 2
+    ev = tr.add(4.0, 0, HotSpot(320.0, 256.0, 800.0, 0.95), 0.0, 30.0, 0.0)
     assert ev is not None and ev.track.track_id == 2  # 6 m from (0, 24): track 2 confirms
     assert [(t.track_id, t.count) for t in tr.tracks] == [(1, 2), (2, 2)]
     # (0, 14): 10 m from (0, 4) of track 1 and 10 m from (0, 24) of track 2 -> one track 1;
     # both were confirmed, so no new event
-    assert tr.add(5.0, det_at(0.0, 14.0), 0.0, 14.0, 0.0) is None
+    assert tr.add(5.0, 0, SPOT, 0.0, 14.0, 0.0) is None
     (t,) = tr.tracks
     assert (t.track_id, t.count, t.confirmed) == (1, 5, True)
     assert (t.n_m, t.e_m) == pytest.approx((0.0, 14.4))  # (0 + 4 + 24 + 30 + 14) / 5
@@ -253,24 +265,24 @@ def test_a_detection_between_two_tracks_merges_them_into_the_older() -> None:
     assert [r.track_id for r in tr.records] == [1] * 5  # track 2's rows rewritten
     assert tr.merges == 1
     # a later detection near track 2's old points joins 1; id 2 is never used again
-    tr.add(6.0, det_at(0.0, 40.0), 0.0, 40.0, 0.0)  # 10 m from (0, 30)
-    tr.add(7.0, det_at(90.0, 0.0), 90.0, 0.0, 0.0)  # nowhere near: a new id, 3
+    tr.add(6.0, 0, SPOT, 0.0, 40.0, 0.0)  # 10 m from (0, 30)
+    tr.add(7.0, 0, SPOT, 90.0, 0.0, 0.0)  # nowhere near: a new id, 3
     assert [t.track_id for t in tr.tracks] == [1, 3]
 
 
 def test_a_merge_keeps_the_confirmed_id_and_confirms_once() -> None:
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
-    tr.add(1.0, det_at(0.0, 0.0), 0.0, 0.0, 0.0)  # 1: tentative
-    tr.add(2.0, det_at(0.0, 20.0), 0.0, 20.0, 0.0)  # 2
-    assert tr.add(2.5, det_at(0.0, 25.0), 0.0, 25.0, 0.0) is not None  # 2 confirmed
+    tr.add(1.0, 0, SPOT, 0.0, 0.0, 0.0)  # 1: tentative
+    tr.add(2.0, 0, SPOT, 0.0, 20.0, 0.0)  # 2
+    assert tr.add(2.5, 0, SPOT, 0.0, 25.0, 0.0) is not None  # 2 confirmed
     # (0, 10) links the tentative 1 with the announced 2: the heard id 2 survives
-    assert tr.add(3.0, det_at(0.0, 10.0), 0.0, 10.0, 0.0) is None
+    assert tr.add(3.0, 0, SPOT, 0.0, 10.0, 0.0) is None
     assert [(t.track_id, t.count) for t in tr.tracks] == [(2, 4)]
     # two tentative tracks linked by a third detection: 3 detections, confirmed once, as
     # the older id
-    tr.add(4.0, det_at(100.0, 0.0), 100.0, 0.0, 0.0)  # 3
-    tr.add(4.1, det_at(100.0, 20.0), 100.0, 20.0, 0.0)  # 4
-    ev = tr.add(4.2, det_at(100.0, 10.0), 100.0, 10.0, 0.0)
+    tr.add(4.0, 0, SPOT, 100.0, 0.0, 0.0)  # 3
+    tr.add(4.1, 0, SPOT, 100.0, 20.0, 0.0)  # 4
+    ev = tr.add(4.2, 0, SPOT, 100.0, 10.0, 0.0)
     assert ev is not None and (ev.track.track_id, ev.track.count) == (3, 3)
     assert [t.track_id for t in tr.confirmed_tracks] == [2, 3]
 
@@ -279,15 +291,15 @@ def test_events_of_tracks_merged_later_in_the_same_frame_are_dropped() -> None:
     # one nadir frame from 50 m: detections at ground (0, 0), (0, 1) [track 1 confirms],
     # (0, 30), (0, 31) [track 2 confirms], then (0, 15.5): 14.5 m from (0, 1) and from
     # (0, 30) -> links both into 1; track 2's event is dropped, it was never reported
-    pose = CameraPose((0.0, 0.0, -50.0), 0.0, -90 * DEG)
-    dets = []
+    pose = TruePose((0.0, 0.0, -50.0), 0.0, -90 * DEG)
+    spots = []
     for n, e in [(0.0, 0.0), (0.0, 1.0), (0.0, 30.0), (0.0, 31.0), (0.0, 15.5)]:
         px = ground_to_pixel(n, e, 0.0, CAM, pose)
         assert px is not None
-        dets.append(Detection(px[0], px[1], 700.0, 0.9, False, n, e))
-    frame = ThermalFrame(0.0, tuple(dets), footprint(pose, 0.0, CAM))
+        spots.append(HotSpot(px[0], px[1], 700.0, 0.9))
+    frame = CameraFrame(0, gimbal(-90), tuple(spots))
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
-    events = tr.process_frame(frame, estimate((0.0, 0.0, -50.0)), gimbal(-90), CAM, 0.0)
+    events = tr.process_frame(frame, estimate((0.0, 0.0, -50.0)), INFO, 0.0)
     assert [ev.track.track_id for ev in events] == [1]
     assert [(t.track_id, t.count) for t in tr.tracks] == [(1, 5)]
 
@@ -296,7 +308,7 @@ def test_the_reported_position_is_the_mean_of_the_last_seconds() -> None:
     # window 10 s: at t = 30 the detections of t >= 20 count
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=1, recent_window_s=10.0)
     for k in range(7):  # a front moving 10 m north every 5 s: (0, 0) at t 0 .. (60, 0) at t 30
-        tr.add(5.0 * k, det_at(10.0 * k, 0.0), 10.0 * k, 0.0, 0.0)
+        tr.add(5.0 * k, 0, SPOT, 10.0 * k, 0.0, 0.0)
     (t,) = tr.tracks
     assert t.n_m == pytest.approx(30.0)  # (0 + 10 + ... + 60) / 7: the centroid
     assert (t.recent_n_m, t.recent_e_m) == pytest.approx((50.0, 0.0))  # (40 + 50 + 60) / 3
@@ -310,8 +322,8 @@ def test_a_merge_keeps_the_recent_detections_of_both() -> None:
     # (0, 15) at t 25 links them: recent = t >= 15 -> only itself; at t 20 it would be all
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=1, recent_window_s=10.0)
     for t_s, e in [(0.0, 0.0), (12.0, 5.0), (13.0, 25.0), (14.0, 30.0)]:
-        tr.add(t_s, det_at(0.0, e), 0.0, e, 0.0)
-    tr.add(20.0, det_at(0.0, 15.0), 0.0, 15.0, 0.0)
+        tr.add(t_s, 0, SPOT, 0.0, e, 0.0)
+    tr.add(20.0, 0, SPOT, 0.0, 15.0, 0.0)
     (t,) = tr.tracks
     # t >= 10: (0, 5) t 12, (0, 25) t 13, (0, 30) t 14, (0, 15) t 20 -> e = 75 / 4
     assert t.recent_e_m == pytest.approx(18.75)
@@ -330,7 +342,7 @@ def test_tracks_are_the_connected_components_of_the_radius_graph(
 
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
     for k, (n, e) in enumerate(points):
-        tr.add(float(k), det_at(n, e), n, e, 0.0)
+        tr.add(float(k), 0, SPOT, n, e, 0.0)
     xy = np.array(points)
     _, labels = connected_components(cdist(xy, xy) <= 15.0, directed=False)
     ids = [r.track_id for r in tr.records]
@@ -345,12 +357,15 @@ def test_tracks_are_the_connected_components_of_the_radius_graph(
 
 
 def test_tracker_decides_without_truth() -> None:
-    # a false alarm at the same reported place merges like a fire; truth is only recorded
+    # what a hot spot really is never reaches the tracker: two hot spots at nearby reported
+    # places merge (a false alarm there would too); the records keep only the join key
     tr = DetectionTracker(ORIGIN, confirm_count=2)
-    tr.add(0.0, det_at(0.0, 0.0), 0.0, 0.0, 0.0)
-    ev = tr.add(0.5, det_at(3.0, 3.0, false_alarm=True), 1.0, 1.0, 0.0)
+    tr.add(0.0, 0, SPOT, 0.0, 0.0, 0.0)
+    ev = tr.add(0.5, 3, SPOT, 1.0, 1.0, 0.0)
     assert ev is not None
-    assert [r.false_alarm for r in tr.records] == [False, True]
+    assert [(r.time_s, r.hot_spot) for r in tr.records] == [(0.0, 0), (0.5, 3)]
+    names = {f.name for f in fields(DetectionRecord)}
+    assert not names & {"false_alarm", "true_n_m", "true_e_m"}
 
 
 def test_tracker_refuses_bad_configuration() -> None:
@@ -365,14 +380,13 @@ def test_tracker_refuses_bad_configuration() -> None:
 
 def test_detections_csv_has_exactly_the_report_columns_and_round_trips(tmp_path: Path) -> None:
     tr = DetectionTracker(ORIGIN, confirm_count=1)
-    tr.add(1.25, det_at(10.0, 20.0), 11.5, 19.0, 0.0)
-    tr.add(2.5, det_at(math.nan, math.nan, false_alarm=True), -40.0, 3.0, 0.0)
+    tr.add(1.25, 0, SPOT, 11.5, 19.0, 0.0)
+    tr.add(2.5, 4, SPOT, -40.0, 3.0, 0.0)
     path = save_detections_csv(tmp_path / "detections.csv", tr.records)
     lines = path.read_text(encoding="utf-8").splitlines()
     assert lines[0].split(",") == [
         "time_s",
-        "true_n_m",
-        "true_e_m",
+        "hot_spot",
         "reported_n_m",
         "reported_e_m",
         "reported_lat_deg",
@@ -380,17 +394,16 @@ def test_detections_csv_has_exactly_the_report_columns_and_round_trips(tmp_path:
         "reported_alt_m",
         "confidence",
         "temperature_k",
-        "false_alarm",
         "track_id",
     ]
     assert list(CSV_COLUMNS) == lines[0].split(",")
-    assert lines[1].split(",")[10:] == ["0", "1"]
-    assert lines[2].split(",")[10:] == ["1", "2"]
+    assert lines[1].split(",")[1] == "0" and lines[1].split(",")[9:] == ["1"]
+    assert lines[2].split(",")[1] == "4" and lines[2].split(",")[9:] == ["2"]
     back = load_detections_csv(path)
-    assert back[0] == tr.records[0]
-    assert math.isnan(back[1].true_n_m) and back[1].reported_n_m == -40.0
+    assert back == tr.records
+    assert back[1].hot_spot == 4 and back[1].reported_n_m == -40.0
 
 
 def test_ground_to_pixel_behind_camera_is_none() -> None:
-    pose = CameraPose((0.0, 0.0, -50.0), 0.0, -10 * DEG)
+    pose = TruePose((0.0, 0.0, -50.0), 0.0, -10 * DEG)
     assert ground_to_pixel(-100.0, 0.0, 0.0, CAM, pose) is None

@@ -37,6 +37,7 @@ from autopilot.payload.fire_tracking import (
     target_from_follow_target,
 )
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+from autopilot.tools.detection_truth import join_truth
 from sim.fire import FireModel
 from sim.world import load_scenario
 
@@ -131,8 +132,7 @@ def test_gimbal_aims_down_at_the_front_point() -> None:
 
 def records_of(t: np.ndarray, n: np.ndarray, e: np.ndarray) -> list[DetectionRecord]:
     return [
-        DetectionRecord(float(ti), NAN, NAN, float(ni), float(ei), NAN, NAN, NAN, 0.9, 700.0,
-                        False, 1)
+        DetectionRecord(float(ti), 0, float(ni), float(ei), NAN, NAN, NAN, 0.9, 700.0, 1)
         for ti, ni, ei in zip(t, n, e, strict=True)
     ]  # fmt: skip
 
@@ -279,12 +279,12 @@ def fly_fire_tracking(seed: int = 0) -> TrackingRun:
     lat, lon, alt = v.config.home.to_geodetic(wp_n, wp_e, -30.0)
     assert _cmd(v, REPOSITION, 10.0, 1, 0, yaw_deg, lat, lon, alt) == ACCEPTED
     assert _cmd(v, GIMBAL_PITCHYAW, -35.0, yaw_deg, NAN, NAN, 64.0) == 0
-    fire = v.payload.fire
+    fire = v.payload_sim.fire
     assert isinstance(fire, FireModel)
 
     def fire_in_view() -> bool:  # the harness's truth: a real (not false-alarm) detection
-        recs = v.payload.tracker.records
-        return any(not r.false_alarm and r.time_s > v.now_us * 1e-6 - 2.0 for r in recs[-64:])
+        recs = join_truth(v.payload.tracker.records[-64:], v.payload_sim.truth)
+        return any(not r.false_alarm and r.time_s > v.now_us * 1e-6 - 2.0 for r in recs)
 
     while not (fire_in_view() and v.commander.mode is FlightMode.LOITER):
         v.run_for(1.0)

@@ -1,4 +1,7 @@
-"""The fire payload: photo triggers, gimbal commands, detection frames and fire reports."""
+"""The fire payload: photo triggers, gimbal commands, detection frames and fire reports.
+
+The stack's :class:`FirePayload` runs against the simulator's camera and gimbal
+(:class:`PayloadSim`) wired as the vehicle wires them: target in, attitude and frames out."""
 
 from __future__ import annotations
 
@@ -6,6 +9,7 @@ import numpy as np
 import pytest
 
 from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.msg.camera import CameraFrame, GimbalAttitude, HotSpot
 from autopilot.msg.estimate import Estimate
 from autopilot.payload.payload import (
     CMD_DO_GIMBAL_MANAGER_PITCHYAW,
@@ -16,6 +20,7 @@ from autopilot.payload.payload import (
     FireReported,
     PhotoTaken,
 )
+from autopilot.sitl.payload_sim import PayloadSim
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 NAN = float("nan")
@@ -39,24 +44,37 @@ class OneBurningCell:
         return np.zeros((0, 4))
 
 
-def payload(fire: OneBurningCell | None = None) -> FirePayload:
-    return FirePayload(PX4_SITL_HOME, fire, np.random.default_rng(0))
+class Rig:
+    """The stack's payload with the simulated devices, as the vehicle composes them."""
+
+    def __init__(self, fire: OneBurningCell | None = None) -> None:
+        self.sim = PayloadSim(fire, np.random.default_rng(0))
+        self.stack = FirePayload(PX4_SITL_HOME, self.sim.camera_params.info())
+
+    def tick(self, t_us: int, n: float, e: float, alt: float, airborne: bool = True) -> None:
+        """One outer tick at estimated = true position, heading north."""
+        self.sim.tick(self.stack, t_us, (n, e, -alt), 0.0, est_at(n, e, alt, t_us), airborne)
 
 
-def fly(p: FirePayload, n: float, e: float, alt: float, seconds: float, t0_us: int = 0) -> int:
+def payload(fire: OneBurningCell | None = None) -> Rig:
+    return Rig(fire)
+
+
+def fly(r: Rig, n: float, e: float, alt: float, seconds: float, t0_us: int = 0) -> int:
     """Outer ticks (50 Hz) at a fixed estimated = true position; returns the end time."""
     t = t0_us
     for _ in range(round(seconds * 50)):
         t += 20_000
-        p.update(t, (n, e, -alt), LEVEL, est_at(n, e, alt, t), 0.0, True)
+        r.tick(t, n, e, alt)
     return t
 
 
 def test_interval_capture_takes_count_photos_one_interval_apart() -> None:
-    p = payload()
+    r = payload()
+    p = r.stack
     # IMAGE_START_CAPTURE: param2 interval 1 s, param3 three images
     assert p.handle(CMD_IMAGE_START_CAPTURE, (0.0, 1.0, 3.0), est_at(0, 0, 20), 0)
-    fly(p, 0.0, 0.0, 20.0, 5.0)
+    fly(r, 0.0, 0.0, 20.0, 5.0)
     photos = [r for r in p.drain() if isinstance(r, PhotoTaken)]
     assert [ph.index for ph in photos] == [1, 2, 3]
     # first at the first tick (20 ms), then every 1 s
@@ -65,32 +83,38 @@ def test_interval_capture_takes_count_photos_one_interval_apart() -> None:
 
 
 def test_distance_trigger_fires_every_20_m_until_stopped() -> None:
-    p = payload()
+    r = payload()
+    p = r.stack
     assert p.handle(CMD_DO_SET_CAM_TRIGG_DIST, (20.0, 0.0, 0.0), est_at(0, 0, 20), 0)
     t = 0
     for k in range(101):  # 0..100 m north in 1 m steps
         t += 20_000
-        p.update(t, (float(k), 0.0, -20.0), LEVEL, est_at(float(k), 0.0, 20.0, t), 0.0, True)
-    assert len([r for r in p.drain() if isinstance(r, PhotoTaken)]) == 6  # at 0, 20, ..., 100 m
+        r.tick(t, float(k), 0.0, 20.0)
+    assert len([x for x in p.drain() if isinstance(x, PhotoTaken)]) == 6  # 0, 20, ..., 100 m
     assert p.handle(CMD_IMAGE_STOP_CAPTURE, (), est_at(0, 0, 20), t)
-    p.update(t + 20_000, (200.0, 0.0, -20.0), LEVEL, est_at(200.0, 0.0, 20.0), 0.0, True)
+    r.tick(t + 20_000, 200.0, 0.0, 20.0)
     assert p.drain() == []
     assert not p.handle(CMD_DO_SET_CAM_TRIGG_DIST, (NAN,), est_at(0, 0, 20), t)  # refused
 
 
 def test_gimbal_command_points_the_camera() -> None:
-    p = payload()
+    r = payload()
+    p = r.stack
     # DO_GIMBAL_MANAGER_PITCHYAW: pitch -45 deg, yaw 0; slews at 90 deg/s from nadir
     assert p.handle(
         CMD_DO_GIMBAL_MANAGER_PITCHYAW, (-45.0, 0.0, NAN, NAN, 0.0), est_at(0, 0, 20), 0
     )
-    fly(p, 0.0, 0.0, 20.0, 1.0)
-    assert p.gimbal.state.pitch_rad == pytest.approx(np.radians(-45.0), abs=1e-6)
+    fly(r, 0.0, 0.0, 20.0, 1.0)
+    assert r.sim.gimbal.state.pitch_rad == pytest.approx(np.radians(-45.0), abs=1e-6)
+    # the stack knows it from the gimbal's report (the last one: the tick at 1.0 s)
+    assert p.gimbal.attitude.pitch_rad == r.sim.gimbal.state.pitch_rad
+    assert p.gimbal.attitude.time_us == 1_000_000
 
 
 def test_a_fire_below_is_reported_once_new_then_at_the_report_period() -> None:
-    p = payload(OneBurningCell())
-    fly(p, 100.0, 0.0, 40.0, 12.0)  # nadir camera right above the burning cell, 2 Hz frames
+    r = payload(OneBurningCell())
+    p = r.stack
+    fly(r, 100.0, 0.0, 40.0, 12.0)  # nadir camera right above the burning cell, 2 Hz frames
     fires = [r for r in p.drain() if isinstance(r, FireReported)]
     assert p.frames == 24
     assert fires[0].new and all(not f.new for f in fires[1:])
@@ -98,11 +122,34 @@ def test_a_fire_below_is_reported_once_new_then_at_the_report_period() -> None:
     assert [round(f.time_us / 1e6, 2) for f in fires] == [0.52, 5.52, 10.52]
     tr = fires[0].track
     assert abs(tr.n_m - 100.0) < 5.0 and abs(tr.e_m) < 5.0  # a perfect estimate: in the cell
+    # every stack record has its truth row on the simulator side, on the same key
+    truth = {(t.time_s, t.hot_spot): t for t in r.sim.truth}
+    assert p.tracker.records and all((x.time_s, x.hot_spot) in truth for x in p.tracker.records)
+    assert {(t.true_n_m, t.true_e_m) for t in r.sim.truth if not t.false_alarm} == {(100.0, 0.0)}
 
 
 def test_no_detection_frames_below_10_m_or_on_the_ground() -> None:
-    p = payload(OneBurningCell())
-    fly(p, 100.0, 0.0, 8.0, 5.0)
+    r = payload(OneBurningCell())
+    p = r.stack
+    fly(r, 100.0, 0.0, 8.0, 5.0)
     assert p.frames == 0
-    p.update(10**7, (100.0, 0.0, -40.0), LEVEL, est_at(100.0, 0.0, 40.0), 0.0, False)
-    assert p.frames == 0 and p.drain() == []
+    r.tick(10**7, 100.0, 0.0, 40.0, airborne=False)
+    assert p.frames == 0 and p.drain() == [] and r.sim.truth == []
+
+
+def test_the_stack_geolocates_with_the_mapped_ground_under_its_estimate() -> None:
+    # map: ground 15 m up everywhere; estimate 55 m above home = 40 m above the ground.
+    # A hot spot 40 px right of centre (u = 360) on a nadir frame: ground offset east =
+    # 40 px * 40 m / fx 772.55 px = 2.0711 m
+    p = FirePayload(PX4_SITL_HOME, terrain=lambda n, e: 15.0)
+    est = est_at(100.0, 0.0, 55.0, 1_000_000)
+    assert p.update(1_000_000, est, True)  # 40 m above the map: a frame is due
+    frame = CameraFrame(
+        1_000_000, GimbalAttitude(980_000, np.radians(-90.0), 0.0), (HotSpot(360, 256, 700, 0.9),)
+    )
+    p.on_frame(frame, est)
+    (rec,) = p.tracker.records
+    assert (rec.reported_n_m, rec.reported_e_m) == pytest.approx((100.0, 2.0711), abs=1e-4)
+    assert rec.reported_alt_m == pytest.approx(488.0 + 15.0)
+    # 9 m above the mapped ground: below MIN_DETECTION_HEIGHT_M, no frame is triggered
+    assert not p.update(3_000_000, est_at(100.0, 0.0, 24.0, 3_000_000), True)

@@ -26,6 +26,7 @@ from autopilot.tools.report_animation import frame_rows
 from autopilot.tools.report_inputs import DETECTION_COLUMNS, load_inputs
 from autopilot.tools.report_map import fit_aspect, hexacopter_segments
 from autopilot.tools.report_summary import summarize
+from sim.thermal_camera import TRUTH_COLUMNS
 from sim.world import default_scenario
 
 DT_S = 0.5
@@ -155,11 +156,18 @@ DETECTIONS = [
 
 
 def write_detections(directory: Path, rows: list[tuple[float, ...]]) -> None:
+    """The stack's detections.csv (no truth) and the simulator's detections_truth.csv,
+    keyed by (time, hot-spot index 0)."""
     with (directory / "detections.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(DETECTION_COLUMNS)
-        for t, tn, te, rn, re_, fa, track in rows:
-            w.writerow([t, tn, te, rn, re_, 47.4, 8.5, 500.0, 0.9, 600.0, fa, track])
+        for t, _tn, _te, rn, re_, _fa, track in rows:
+            w.writerow([t, 0, rn, re_, 47.4, 8.5, 500.0, 0.9, 600.0, track])
+    with (directory / "detections_truth.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(TRUTH_COLUMNS)
+        for t, tn, te, _rn, _re, fa, _track in rows:
+            w.writerow([t, 0, fa, tn, te])
 
 
 def east_side_time_s(log: dict[str, np.ndarray]) -> float:
@@ -234,6 +242,23 @@ def test_detection_stats_split_open_sky_from_the_degraded_area(log_dir: Path) ->
     assert d.error_mean_m == pytest.approx((5.0 + 1.0 + 0.0 + 3.5) / 4.0)
     assert d.error_max_m == pytest.approx(5.0)
     assert d.tracks == 3  # ids 0, 1, 2 (-1 is a false alarm's)
+
+
+def test_detections_without_their_truth_file_are_drawn_without_errors(log_dir: Path) -> None:
+    (log_dir / "detections_truth.csv").unlink()
+    inputs = load_inputs(log_dir)
+    dets = inputs.detections
+    assert dets is not None and not dets.has_truth and len(dets) == 5
+    assert np.all(np.isnan(dets.error_m)) and not np.any(dets.false_alarm)
+    assert any("detections_truth.csv" in n for n in inputs.notes)
+
+
+def test_a_detection_missing_from_the_truth_file_is_an_error(log_dir: Path) -> None:
+    path = log_dir / "detections_truth.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:-1]) + "\n")  # drop the east-side detection's truth
+    with pytest.raises(ConfigError, match="hot spot 0"):
+        load_inputs(log_dir)
 
 
 # --- geometry ------------------------------------------------------------------------------

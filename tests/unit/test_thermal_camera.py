@@ -1,10 +1,13 @@
-"""Thermal camera and gimbal: footprint geometry (hand-computed), GSD, pixel <-> ground,
-radiometry, detection probability, detection and false-alarm statistics, gimbal commands
-and slew limits."""
+"""Thermal camera and gimbal mechanics (the simulator side): footprint geometry
+(hand-computed), GSD, pixel <-> ground, radiometry, detection probability, detection and
+false-alarm statistics, the measurement / truth split, gimbal slew limits and reports.
+Gimbal command parsing is the stack's: tests/unit/test_gimbal_control.py."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import fields
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -13,10 +16,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from autopilot.lib.rotation import quat_from_euler, rotate_body_to_earth
+from autopilot.msg.camera import GimbalAttitude, HotSpot
+from autopilot.payload.gimbal_control import MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, GimbalController
 from sim import gimbal as gb
 from sim.thermal_camera import (
+    TRUTH_COLUMNS,
     CameraPose,
     FireField,
+    HotSpotTruth,
+    ThermalCamera,
     ThermalCameraParams,
     apparent_temperature_k,
     camera_pose,
@@ -27,8 +35,10 @@ from sim.thermal_camera import (
     footprint,
     ground_sample_distance_m,
     ground_to_pixel,
+    load_truth_csv,
     nadir_footprint_size_m,
     pixel_to_ground,
+    save_truth_csv,
 )
 
 CAM = ThermalCameraParams()
@@ -248,6 +258,34 @@ def test_detection_rate_matches_model_and_grows_with_intensity() -> None:
     assert rates[0] < rates[1] < rates[2]
 
 
+def test_a_measured_frame_carries_no_truth_and_the_truth_log_keys_it() -> None:
+    # the same frame as below, measured: hot spots in pixels, the truth on (time, index)
+    fire = FakeFire([(10.0, -5.0, 500.0, 900.0), (400.0, 0.0, 500.0, 900.0)])
+    cam = ThermalCamera(QUIET, np.random.default_rng(7))
+    att = GimbalAttitude(3_000_000, -90 * DEG, 0.0)
+    frame, truth = cam.measure(3_000_000, nadir(60.0), 0.0, fire, att)
+    ref = capture_frame(QUIET, nadir(60.0), 0.0, fire, 3.0, np.random.default_rng(7))
+    (d,) = ref.detections
+    assert frame.time_us == 3_000_000 and frame.gimbal == att
+    assert frame.hot_spots == (HotSpot(d.u_px, d.v_px, d.temperature_k, d.confidence),)
+    assert truth == (HotSpotTruth(3.0, 0, False, 10.0, -5.0),)
+    assert {f.name for f in fields(HotSpot)} == {"u_px", "v_px", "temperature_k", "confidence"}
+
+
+def test_truth_csv_round_trips(tmp_path: Path) -> None:
+    rows = [HotSpotTruth(139.36, 0, False, 201.25, -297.5), HotSpotTruth(139.36, 1, True, 1.0, 2.0)]
+    path = save_truth_csv(tmp_path / "detections_truth.csv", rows)
+    assert path.read_text().splitlines()[0] == ",".join(TRUTH_COLUMNS)
+    assert load_truth_csv(path) == rows
+
+
+def test_the_stack_camera_description_matches_the_sensor() -> None:
+    info = CAM.info()
+    assert (info.width_px, info.height_px, info.frame_interval_us) == (640, 512, 500_000)
+    assert (info.fx_px, info.fy_px) == (CAM.fx_px, CAM.fy_px)  # 772.55, 811.93 px
+    assert info.max_range_m == CAM.max_range_m
+
+
 def test_detection_reports_pixel_and_truth_and_is_seeded() -> None:
     fire = FakeFire([(10.0, -5.0, 500.0, 900.0), (400.0, 0.0, 500.0, 900.0)])  # 2nd out of view
     a = capture_frame(QUIET, nadir(60.0), 0.0, fire, 3.0, np.random.default_rng(7))
@@ -325,14 +363,19 @@ NAN = math.nan
 
 def test_gimbal_slews_at_the_rate_limit_and_clamps_pitch() -> None:
     g = gb.Gimbal()
+    ctl = GimbalController()
     assert g.state.pitch_rad == pytest.approx(-90 * DEG)  # nadir at power-on
-    assert g.command(gb.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [45.0, 0, NAN, NAN, 0, 0, 0], 0.0)
+    assert g.state.target == ctl.target  # the stack's power-on target is the same
+    assert ctl.command(MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [45.0, 0, NAN, NAN, 0, 0, 0], 0.0)
+    g.set_target(ctl.target)
     for _ in range(50):  # 0.5 s at 90°/s: 45° of the 135° (clamped to +30°)
         g.step(0.01)
     assert g.state.pitch_rad == pytest.approx(-45 * DEG, abs=1e-9)
     for _ in range(100):
         g.step(0.01)
     assert g.state.pitch_rad == pytest.approx(30 * DEG)  # limit, not the 45° asked
+    # what it reports: the encoder angles, with the time of the report
+    assert g.attitude(1_500_000) == GimbalAttitude(1_500_000, g.state.pitch_rad, 0.0)
 
 
 def test_gimbal_yaw_turns_the_short_way_and_follows_vehicle() -> None:
@@ -344,40 +387,11 @@ def test_gimbal_yaw_turns_the_short_way_and_follows_vehicle() -> None:
 
 def test_gimbal_yaw_lock_counter_rotates_against_vehicle_heading() -> None:
     g = gb.Gimbal()
+    ctl = GimbalController()
     # point at north-east (45° from north) whatever the vehicle heading
-    assert g.command(gb.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [NAN, 45, NAN, NAN, 16, 0, 0], 0.0)
+    assert ctl.command(MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [NAN, 45, NAN, NAN, 16, 0, 0], 0.0)
+    g.set_target(ctl.target)
     for _ in range(200):
         g.step(0.01, vehicle_yaw_rad=30 * DEG)
     assert g.state.yaw_rad == pytest.approx(15 * DEG)
     assert g.orientation(30 * DEG)[0] == pytest.approx(45 * DEG)
-
-
-def _angles(t: gb.GimbalTarget | None) -> tuple[float, float, bool]:
-    assert t is not None
-    return t.pitch_rad / DEG, t.yaw_rad / DEG, t.yaw_lock
-
-
-def test_mount_control_205_modes() -> None:
-    cur = gb.GimbalTarget(-90 * DEG, 0.0)
-    t = gb.target_from_mount_control([-30.0, 5.0, 20.0, 0, 0, 0, 2], cur)
-    assert _angles(t) == pytest.approx((-30.0, 20.0, False))
-    kept = gb.target_from_mount_control([NAN, 0.0, NAN, 0, 0, 0, 2], cur)
-    assert kept == cur
-    assert gb.target_from_mount_control([0, 0, 0, 0, 0, 0, 1], cur) == gb.GimbalTarget(0.0, 0.0)
-    assert gb.target_from_mount_control([0, 0, 0, 0, 0, 0, 4], cur) is None  # GPS point
-    assert gb.target_from_mount_control([0, 0, 0], cur) is None
-    g = gb.Gimbal()
-    assert not g.command(gb.MAV_CMD_DO_MOUNT_CONTROL, [0, 0, 0, 0, 0, 0, NAN], 0.0)
-    assert not g.command(400, [0.0] * 7, 0.0)
-
-
-def test_gimbal_manager_pitchyaw_1000_flags_and_nan() -> None:
-    cur = gb.GimbalTarget(-90 * DEG, 10 * DEG)
-    t = gb.target_from_gimbal_pitchyaw([-45.0, NAN, NAN, NAN, 0, 0, 0], cur)
-    assert _angles(t) == pytest.approx((-45.0, 10.0, False))
-    # lock with yaw NaN: keep pointing where it points (vehicle 100° + 10° = 110° from north)
-    lk = gb.target_from_gimbal_pitchyaw([NAN, NAN, NAN, NAN, 16, 0, 0], cur, 100 * DEG)
-    assert _angles(lk) == pytest.approx((-90.0, 110.0, True))
-    neutral = gb.target_from_gimbal_pitchyaw([-45.0, 30.0, NAN, NAN, 2, 0, 0], cur)
-    assert neutral == gb.GimbalTarget(0.0, 0.0)
-    assert gb.target_from_gimbal_pitchyaw([0, 0, 0, 0, NAN, 0, 0], cur) is None

@@ -1,0 +1,133 @@
+"""The stack's gimbal control (PX4's gimbal manager): MAVLink gimbal commands, mission items
+and the follow task's aim become a :class:`~autopilot.msg.camera.GimbalTarget`, which the
+gimbal device (sim/gimbal.py in SITL) slews to.
+
+Targets come from MAV_CMD_DO_MOUNT_CONTROL (205) or MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW
+(1000) through :func:`target_from_mount_control` / :func:`target_from_gimbal_pitchyaw`.
+Angles follow MAVLink: pitch positive up (-90 deg = nadir), yaw positive to the right,
+relative to the vehicle unless yaw-locked to north. ROI (DO_SET_ROI*) is not modelled.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from autopilot.lib.geodesy import wrap_pi
+from autopilot.msg.camera import GimbalAttitude, GimbalTarget
+
+MAV_CMD_DO_MOUNT_CONTROL = 205
+MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
+
+MAV_MOUNT_MODE_RETRACT = 0
+MAV_MOUNT_MODE_NEUTRAL = 1
+MAV_MOUNT_MODE_MAVLINK_TARGETING = 2
+
+GIMBAL_MANAGER_FLAGS_RETRACT = 1
+GIMBAL_MANAGER_FLAGS_NEUTRAL = 2
+GIMBAL_MANAGER_FLAGS_YAW_LOCK = 16
+GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME = 64
+
+NADIR_PITCH_RAD = math.radians(-90.0)
+"""Power-on target (and the gimbal device's power-on pitch): ready for a survey."""
+
+
+def _finite_or(value: float, fallback: float) -> float:
+    return value if math.isfinite(value) else fallback
+
+
+def _current_earth_yaw(current: GimbalTarget, vehicle_yaw_rad: float) -> float:
+    return current.yaw_rad if current.yaw_lock else wrap_pi(current.yaw_rad + vehicle_yaw_rad)
+
+
+def target_from_mount_control(
+    params7: Sequence[float], current: GimbalTarget, neutral_pitch_rad: float = 0.0
+) -> GimbalTarget | None:
+    """New target for MAV_CMD_DO_MOUNT_CONTROL (205), or None if the mode is unsupported.
+
+    param1 pitch (deg), param3 yaw (deg, relative to the vehicle), param7 MAV_MOUNT_MODE.
+    RETRACT and NEUTRAL point forward and level; MAVLINK_TARGETING sets the angles (NaN
+    keeps the current one). GPS point, RC, sysid and home tracking are not modelled (None:
+    the caller answers MAV_RESULT_UNSUPPORTED). Roll (param2) is ignored: roll is held level.
+    """
+    if len(params7) < 7:
+        return None
+    mode = params7[6]
+    if not math.isfinite(mode):
+        return None
+    mode_i = round(mode)
+    if mode_i in (MAV_MOUNT_MODE_RETRACT, MAV_MOUNT_MODE_NEUTRAL):
+        return GimbalTarget(neutral_pitch_rad, 0.0)
+    if mode_i != MAV_MOUNT_MODE_MAVLINK_TARGETING:
+        return None
+    pitch = _finite_or(math.radians(params7[0]), current.pitch_rad)
+    if current.yaw_lock:  # 205 yaw is vehicle-relative: unlock only if a yaw is given
+        if not math.isfinite(params7[2]):
+            return GimbalTarget(pitch, current.yaw_rad, True)
+        return GimbalTarget(pitch, math.radians(params7[2]))
+    return GimbalTarget(pitch, _finite_or(math.radians(params7[2]), current.yaw_rad))
+
+
+def target_from_gimbal_pitchyaw(
+    params7: Sequence[float],
+    current: GimbalTarget,
+    vehicle_yaw_rad: float = 0.0,
+    neutral_pitch_rad: float = 0.0,
+) -> GimbalTarget | None:
+    """New target for MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW (1000), or None if refused.
+
+    param1 pitch (deg, NaN: keep), param2 yaw (deg, NaN: keep), param5 GIMBAL_MANAGER_FLAGS.
+    YAW_LOCK or YAW_IN_EARTH_FRAME: yaw is from north; otherwise relative to the vehicle.
+    RETRACT / NEUTRAL flags take precedence (forward and level). Rate-only commands (angles
+    NaN, params 3-4 set) are not modelled: the target stays. ``vehicle_yaw_rad`` converts
+    a kept yaw when the frame changes. Non-finite flags are refused.
+    """
+    if len(params7) < 5 or not math.isfinite(params7[4]) or params7[4] < 0:
+        return None
+    flags = int(params7[4])
+    if flags & (GIMBAL_MANAGER_FLAGS_RETRACT | GIMBAL_MANAGER_FLAGS_NEUTRAL):
+        return GimbalTarget(neutral_pitch_rad, 0.0)
+    lock = bool(flags & (GIMBAL_MANAGER_FLAGS_YAW_LOCK | GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME))
+    pitch = _finite_or(math.radians(params7[0]), current.pitch_rad)
+    if math.isfinite(params7[1]):
+        yaw = wrap_pi(math.radians(params7[1]))
+    elif lock == current.yaw_lock:
+        yaw = current.yaw_rad
+    elif lock:  # keep pointing where it points, now held against north
+        yaw = _current_earth_yaw(current, vehicle_yaw_rad)
+    else:
+        yaw = wrap_pi(current.yaw_rad - vehicle_yaw_rad)
+    return GimbalTarget(pitch, yaw, lock)
+
+
+class GimbalController:
+    """Holds the commanded target and the gimbal's last reported angles; ``command`` is the
+    commander's ``GimbalPort`` (the follow task aims through it)."""
+
+    __slots__ = ("attitude", "neutral_pitch_rad", "target")
+
+    def __init__(self, initial: GimbalTarget | None = None, neutral_pitch_rad: float = 0.0) -> None:
+        self.target = initial if initial is not None else GimbalTarget(NADIR_PITCH_RAD, 0.0)
+        self.neutral_pitch_rad = neutral_pitch_rad
+        """NEUTRAL / RETRACT: forward and level, as MAVLink defines neutral."""
+        self.attitude = GimbalAttitude(0, self.target.pitch_rad, self.target.yaw_rad)
+        """The gimbal device's latest report (until the first: the power-on target)."""
+
+    def command(self, command_id: int, params7: Sequence[float], vehicle_yaw_rad: float) -> bool:
+        """Apply a 205 / 1000 command; False if refused (unsupported mode or command)."""
+        cur = self.target
+        neutral = self.neutral_pitch_rad
+        if command_id == MAV_CMD_DO_MOUNT_CONTROL:
+            new = target_from_mount_control(params7, cur, neutral)
+        elif command_id == MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW:
+            new = target_from_gimbal_pitchyaw(params7, cur, vehicle_yaw_rad, neutral)
+        else:
+            new = None
+        if new is None:
+            return False
+        self.target = new
+        return True
+
+    def on_attitude(self, attitude: GimbalAttitude) -> None:
+        """The gimbal device reported its angles."""
+        self.attitude = attitude
