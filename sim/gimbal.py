@@ -108,7 +108,8 @@ class Gimbal:
         self.state = initial_state(self.params)
 
     def set_target(self, target: GimbalTarget) -> None:
-        if target != self.state.target:
+        """The commanded target (the same object every step until the next command)."""
+        if target is not self.state.target:
             self.state = with_target(self.state, target)
 
     def step(self, dt_s: float, vehicle_yaw_rad: float = 0.0) -> GimbalState:

@@ -67,13 +67,16 @@ class PayloadSim:
         self, now_us: int, target: GimbalTarget, true_yaw_rad: float
     ) -> GimbalAttitude | None:
         """Take the stack's target and advance the mechanics when a step is due; the
-        gimbal's report then (None between steps)."""
+        gimbal's report when its angles or target changed (None otherwise: settled, the
+        common case, costs no allocation)."""
         if now_us < self._next_gimbal_us:
             return None
-        self.gimbal.set_target(target)
-        self.gimbal.step(GIMBAL_STEP_US * 1e-6, true_yaw_rad)
+        g = self.gimbal
+        before = g.state
+        g.set_target(target)
+        g.step(GIMBAL_STEP_US * 1e-6, true_yaw_rad)
         self._next_gimbal_us = now_us + GIMBAL_STEP_US
-        return self.gimbal.attitude(now_us)
+        return None if g.state is before else g.attitude(now_us)
 
     def capture(
         self, now_us: int, true_pos_ned_m: Vec3, true_yaw_rad: float, ground_up_m: float

@@ -106,9 +106,10 @@ def test_gimbal_command_points_the_camera() -> None:
     )
     fly(r, 0.0, 0.0, 20.0, 1.0)
     assert r.sim.gimbal.state.pitch_rad == pytest.approx(np.radians(-45.0), abs=1e-6)
-    # the stack knows it from the gimbal's report (the last one: the tick at 1.0 s)
+    # the stack knows it from the gimbal's report, sent when the angles change: 45° at
+    # 1.8° per 20 ms step, steps from t = 20 ms -> the 25th and last at t = 500 ms
     assert p.gimbal.attitude.pitch_rad == r.sim.gimbal.state.pitch_rad
-    assert p.gimbal.attitude.time_us == 1_000_000
+    assert p.gimbal.attitude.time_us == 500_000
 
 
 def test_a_fire_below_is_reported_once_new_then_at_the_report_period() -> None:
