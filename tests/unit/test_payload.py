@@ -5,6 +5,9 @@ The stack's :class:`FirePayload` runs against the simulator's camera and gimbal
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -154,3 +157,24 @@ def test_the_stack_geolocates_with_the_mapped_ground_under_its_estimate() -> Non
     assert rec.reported_alt_m == pytest.approx(488.0 + 15.0)
     # 9 m above the mapped ground: below MIN_DETECTION_HEIGHT_M, no frame is triggered
     assert not p.update(3_000_000, est_at(100.0, 0.0, 24.0, 3_000_000), True)
+
+
+def test_the_stack_side_of_the_payload_imports_nothing_from_sim() -> None:
+    # the boundary: payload, its messages and the camera component know the world only
+    # through CameraFrame / GimbalAttitude and the CameraInfo handed at start
+    root = Path(__file__).resolve().parents[2]
+    files = [
+        *sorted((root / "autopilot" / "payload").glob("*.py")),
+        root / "autopilot" / "msg" / "camera.py",
+        root / "autopilot" / "mavlink" / "camera_component.py",
+    ]
+    assert len(files) >= 8
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""]
+            else:
+                continue
+            assert not [n for n in names if n == "sim" or n.startswith("sim.")], path
