@@ -1,11 +1,15 @@
-"""The stack's gimbal control (PX4's gimbal manager): MAVLink gimbal commands, mission items
-and the follow task's aim become a :class:`~autopilot.msg.camera.GimbalTarget`, which the
-gimbal device (sim/gimbal.py in SITL) slews to.
+"""The stack's gimbal control (PX4's gimbal manager): MAVLink gimbal commands, mission items,
+a region of interest and the follow task's aim become a
+:class:`~autopilot.msg.camera.GimbalTarget`, which the gimbal device (sim/gimbal.py in
+SITL) slews to.
 
 Targets come from MAV_CMD_DO_MOUNT_CONTROL (205) or MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW
-(1000) through :func:`target_from_mount_control` / :func:`target_from_gimbal_pitchyaw`.
-Angles follow MAVLink: pitch positive up (-90 deg = nadir), yaw positive to the right,
-relative to the vehicle unless yaw-locked to north. ROI (DO_SET_ROI*) is not modelled.
+(1000) through :func:`target_from_mount_control` / :func:`target_from_gimbal_pitchyaw`, or
+from a region of interest (MAV_CMD_DO_SET_ROI_LOCATION 195, cleared by DO_SET_ROI_NONE 197
+or by any later gimbal command: the newest wins): :meth:`GimbalController.aim` points at it
+from the estimated position (:func:`target_toward`). Angles follow MAVLink: pitch positive
+up (-90 deg = nadir), yaw positive to the right, relative to the vehicle unless yaw-locked
+to north.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ from collections.abc import Sequence
 from autopilot.lib.geodesy import wrap_pi
 from autopilot.msg.camera import GimbalAttitude, GimbalTarget
 
+MAV_CMD_DO_SET_ROI_LOCATION = 195
+MAV_CMD_DO_SET_ROI_NONE = 197
 MAV_CMD_DO_MOUNT_CONTROL = 205
 MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
 
@@ -30,6 +36,10 @@ GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME = 64
 
 NADIR_PITCH_RAD = math.radians(-90.0)
 """Power-on target (and the gimbal device's power-on pitch): ready for a survey."""
+ROI_MIN_RANGE_M = 0.5
+"""Closer than this horizontally, the ROI is straight down: nadir, yaw kept."""
+
+Vec3 = tuple[float, float, float]
 
 
 def _finite_or(value: float, fallback: float) -> float:
@@ -100,11 +110,24 @@ def target_from_gimbal_pitchyaw(
     return GimbalTarget(pitch, yaw, lock)
 
 
+def target_toward(pos_ned_m: Vec3, roi_ned_m: Vec3, current: GimbalTarget) -> GimbalTarget:
+    """Yaw-locked target pointing from ``pos_ned_m`` at ``roi_ned_m`` (NED about home):
+    yaw = atan2(de, dn) from north, pitch = atan2(-dd, horizontal range) (an ROI 40 m
+    below at 40 m range: -45 deg). Within :data:`ROI_MIN_RANGE_M`: nadir, yaw kept."""
+    dn = roi_ned_m[0] - pos_ned_m[0]
+    de = roi_ned_m[1] - pos_ned_m[1]
+    dd = roi_ned_m[2] - pos_ned_m[2]
+    r = math.hypot(dn, de)
+    if r < ROI_MIN_RANGE_M:
+        return GimbalTarget(NADIR_PITCH_RAD, current.yaw_rad, current.yaw_lock)
+    return GimbalTarget(math.atan2(-dd, r), math.atan2(de, dn), True)
+
+
 class GimbalController:
     """Holds the commanded target and the gimbal's last reported angles; ``command`` is the
     commander's ``GimbalPort`` (the follow task aims through it)."""
 
-    __slots__ = ("attitude", "neutral_pitch_rad", "target")
+    __slots__ = ("attitude", "neutral_pitch_rad", "roi_ned_m", "target")
 
     def __init__(self, initial: GimbalTarget | None = None, neutral_pitch_rad: float = 0.0) -> None:
         self.target = initial if initial is not None else GimbalTarget(NADIR_PITCH_RAD, 0.0)
@@ -112,6 +135,8 @@ class GimbalController:
         """NEUTRAL / RETRACT: forward and level, as MAVLink defines neutral."""
         self.attitude = GimbalAttitude(0, self.target.pitch_rad, self.target.yaw_rad)
         """The gimbal device's latest report (until the first: the power-on target)."""
+        self.roi_ned_m: Vec3 | None = None
+        """The region of interest :meth:`aim` points at (NED about home), if one is set."""
 
     def command(self, command_id: int, params7: Sequence[float], vehicle_yaw_rad: float) -> bool:
         """Apply a 205 / 1000 command; False if refused (unsupported mode or command)."""
@@ -126,7 +151,17 @@ class GimbalController:
         if new is None:
             return False
         self.target = new
+        self.roi_ned_m = None  # the newest command wins
         return True
+
+    def set_roi(self, roi_ned_m: Vec3 | None) -> None:
+        """Point at ``roi_ned_m`` from now on (None: stop, the target stays where it is)."""
+        self.roi_ned_m = roi_ned_m
+
+    def aim(self, pos_ned_m: Vec3) -> None:
+        """With an ROI set, retarget at it from the (estimated) position ``pos_ned_m``."""
+        if self.roi_ned_m is not None:
+            self.target = target_toward(pos_ned_m, self.roi_ned_m, self.target)
 
     def on_attitude(self, attitude: GimbalAttitude) -> None:
         """The gimbal device reported its angles."""

@@ -29,6 +29,8 @@ TerrainMap = Callable[[float, float], float]
 """(n_m, e_m) -> ground height in metres up from home's ground: the a-priori map."""
 
 CMD_DO_DIGICAM_CONTROL = 203
+CMD_DO_SET_ROI_LOCATION = 195
+CMD_DO_SET_ROI_NONE = 197
 CMD_DO_MOUNT_CONTROL = 205
 CMD_DO_SET_CAM_TRIGG_DIST = 206
 CMD_DO_SET_CAM_TRIGG_INTERVAL = 214
@@ -38,11 +40,14 @@ CMD_IMAGE_STOP_CAPTURE = 2001
 CMD_VIDEO_START_CAPTURE = 2500
 CMD_VIDEO_STOP_CAPTURE = 2501
 GIMBAL_COMMANDS = frozenset({CMD_DO_MOUNT_CONTROL, CMD_DO_GIMBAL_MANAGER_PITCHYAW})
+ROI_COMMANDS = frozenset({CMD_DO_SET_ROI_LOCATION, CMD_DO_SET_ROI_NONE})
 CAMERA_COMMANDS = frozenset({CMD_DO_DIGICAM_CONTROL, CMD_DO_SET_CAM_TRIGG_DIST,
                              CMD_DO_SET_CAM_TRIGG_INTERVAL, CMD_IMAGE_START_CAPTURE,
                              CMD_IMAGE_STOP_CAPTURE, CMD_VIDEO_START_CAPTURE,
                              CMD_VIDEO_STOP_CAPTURE})  # fmt: skip
-PAYLOAD_COMMANDS = GIMBAL_COMMANDS | CAMERA_COMMANDS
+PAYLOAD_COMMANDS = GIMBAL_COMMANDS | ROI_COMMANDS | CAMERA_COMMANDS
+ROI_AIM_PERIOD_US = 200_000
+"""An ROI retargets the gimbal this often (5 Hz, as the follow task aims)."""
 MIN_DETECTION_HEIGHT_M = 10.0
 """Frames are evaluated from this height above ground (the vehicle's own estimate): lower,
 the footprint is a few metres wide and the camera sees mostly the take-off pad, where
@@ -105,6 +110,7 @@ class FirePayload:
         self.photos = 0
         self.video_recording = False
         self._next_frame_us = 0
+        self._next_aim_us = 0
         self._next_gimbal_us = 0
         self._last_report_s: dict[int, float] = {}
         self._photo_interval_s = 0.0
@@ -115,11 +121,26 @@ class FirePayload:
         self._out: list[PayloadReport] = []
 
     # ---- commands -------------------------------------------------------------------------
-    def handle(self, command: int, params: tuple[float, ...], est: Estimate, now_us: int) -> bool:
-        """A camera/gimbal command or mission item; False if it is refused (bad params)."""
+    def handle(
+        self,
+        command: int,
+        params: tuple[float, ...],
+        est: Estimate,
+        now_us: int,
+        xy_deg_e7: bool = False,
+    ) -> bool:
+        """A camera/gimbal command or mission item; False if it is refused (bad params).
+
+        ``xy_deg_e7``: params 5 and 6 are latitude/longitude in degE7 (COMMAND_INT, mission
+        items), else degrees (COMMAND_LONG)."""
         p = (tuple(params) + (math.nan,) * 7)[:7]
         if command in GIMBAL_COMMANDS:
             return self.gimbal.command(command, p, est.yaw_rad)
+        if command == CMD_DO_SET_ROI_NONE:
+            self.gimbal.set_roi(None)
+            return True
+        if command == CMD_DO_SET_ROI_LOCATION:
+            return self._set_roi(p, xy_deg_e7, est)
         if command == CMD_IMAGE_START_CAPTURE:
             interval, count = p[1], p[2]
             self._photo_interval_s = interval if interval > 0.0 else 0.0
@@ -164,6 +185,19 @@ class FirePayload:
             return True
         return False
 
+    def _set_roi(self, p: tuple[float, ...], xy_deg_e7: bool, est: Estimate) -> bool:
+        """DO_SET_ROI_LOCATION: param5/6 lat/lon, param7 altitude above home (the frame the
+        survey tool and QGC write); refused when not finite, (0, 0) or out of range."""
+        scale = 1e-7 if xy_deg_e7 else 1.0
+        lat, lon, alt = p[4] * scale, p[5] * scale, p[6]
+        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0) or (lat == 0.0 and lon == 0.0):
+            return False  # NaN fails the range checks too
+        alt = alt if math.isfinite(alt) else 0.0
+        self.gimbal.set_roi(self.origin.to_ned(lat, lon, self.origin.alt_m + alt))
+        self.gimbal.aim(est.pos_ned_m)
+        self._next_aim_us = 0
+        return True
+
     def _stop_photos(self) -> None:
         self._photo_interval_s = 0.0
         self._photo_distance_m = 0.0
@@ -178,6 +212,9 @@ class FirePayload:
         """Take photos when due; True when a detector frame is due (the caller triggers
         the camera and hands the frame to :meth:`on_frame`): in the air, at the camera's
         frame rate, from :data:`MIN_DETECTION_HEIGHT_M` above the mapped ground."""
+        if self.gimbal.roi_ned_m is not None and now_us >= self._next_aim_us:
+            self.gimbal.aim(est.pos_ned_m)
+            self._next_aim_us = now_us + ROI_AIM_PERIOD_US
         self._photo_due(now_us, est)
         if not airborne or now_us < self._next_frame_us:
             return False

@@ -419,7 +419,7 @@ class Vehicle:
             if ev.command == MAV_CMD_INJECT_FAILURE:
                 out = self.failures.handle(ev, self)
             elif ev.command in PAYLOAD_COMMANDS:
-                ok = self.payload.handle(ev.command, ev.params, self.estimate, now)
+                ok = self.payload.handle(ev.command, ev.params, self.estimate, now, ev.is_int)
                 out = CommandOutcome(ACCEPTED if ok else DENIED)
             else:
                 out = self.commander.handle_command(ev, self.estimate, now)
@@ -469,7 +469,7 @@ class Vehicle:
                 for link in self.links:
                     link.send(msg)
             elif isinstance(item, PayloadCommand) and not self.payload.handle(
-                item.command, item.params, self.estimate, self.now_us
+                item.command, item.params, self.estimate, self.now_us, xy_deg_e7=True
             ):
                 self.broadcast_statustext(
                     SEV_WARNING, f"Mission: item {item.seq} payload command refused"

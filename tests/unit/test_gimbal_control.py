@@ -57,3 +57,29 @@ def test_gimbal_manager_pitchyaw_1000_flags_and_nan() -> None:
     neutral = gc.target_from_gimbal_pitchyaw([-45.0, 30.0, NAN, NAN, 2, 0, 0], cur)
     assert neutral == GimbalTarget(0.0, 0.0)
     assert gc.target_from_gimbal_pitchyaw([0, 0, 0, 0, NAN, 0, 0], cur) is None
+
+
+def test_target_toward_an_roi_by_hand() -> None:
+    cur = GimbalTarget(-90 * DEG, 0.0)
+    # ROI 40 m north-east-ish: (30, 40) away horizontally = 50 m, 50 m below -> -45°,
+    # yaw atan2(40, 30) = 53.130° from north, locked to north
+    t = gc.target_toward((10.0, -5.0, -50.0), (40.0, 35.0, 0.0), cur)
+    assert (t.pitch_rad / DEG, t.yaw_rad / DEG, t.yaw_lock) == pytest.approx((-45.0, 53.1301, True))
+    # straight below (0.3 m off): nadir, the yaw stays
+    below = gc.target_toward((0.0, 0.0, -50.0), (0.3, 0.0, 0.0), GimbalTarget(0.0, 0.4, True))
+    assert below == GimbalTarget(-90 * DEG, 0.4, True)
+
+
+def test_roi_is_followed_until_a_gimbal_command_replaces_it() -> None:
+    g = gc.GimbalController()
+    g.set_roi((100.0, 0.0, 0.0))
+    g.aim((0.0, 0.0, -100.0))  # 100 m south of it, 100 m up: -45°, yaw 0 (north)
+    assert (g.target.pitch_rad / DEG, g.target.yaw_rad, g.target.yaw_lock) == pytest.approx(
+        (-45.0, 0.0, True)
+    )
+    g.aim((100.0, -100.0, -100.0))  # now west of it: yaw 90° (east)
+    assert g.target.yaw_rad == pytest.approx(90 * DEG)
+    assert g.command(gc.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [-30.0, 0.0, NAN, NAN, 0, 0, 0], 0.0)
+    assert g.roi_ned_m is None
+    g.aim((0.0, 0.0, -100.0))  # no ROI: the command's target stays
+    assert g.target == GimbalTarget(-30 * DEG, 0.0, False)

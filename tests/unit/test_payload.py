@@ -6,6 +6,7 @@ The stack's :class:`FirePayload` runs against the simulator's camera and gimbal
 from __future__ import annotations
 
 import ast
+import math
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,8 @@ from autopilot.msg.estimate import Estimate
 from autopilot.payload.payload import (
     CMD_DO_GIMBAL_MANAGER_PITCHYAW,
     CMD_DO_SET_CAM_TRIGG_DIST,
+    CMD_DO_SET_ROI_LOCATION,
+    CMD_DO_SET_ROI_NONE,
     CMD_IMAGE_START_CAPTURE,
     CMD_IMAGE_STOP_CAPTURE,
     FirePayload,
@@ -178,3 +181,32 @@ def test_the_stack_side_of_the_payload_imports_nothing_from_sim() -> None:
             else:
                 continue
             assert not [n for n in names if n == "sim" or n.startswith("sim.")], path
+
+
+def test_roi_points_the_gimbal_at_the_location_and_roi_none_stops() -> None:
+    r = payload()
+    p = r.stack
+    # DO_SET_ROI_LOCATION as COMMAND_LONG (degrees): 40 m north of home on the ground,
+    # the vehicle 40 m up over home -> pitch -45°, yaw 0 (north), locked to north
+    lat, lon, _ = PX4_SITL_HOME.to_geodetic(40.0, 0.0, 0.0)
+    assert p.handle(CMD_DO_SET_ROI_LOCATION, (0, 0, 0, 0, lat, lon, 0.0), est_at(0, 0, 40), 0)
+    fly(r, 0.0, 0.0, 40.0, 1.0)  # 45° at 90°/s: settled after 0.5 s
+    assert r.sim.gimbal.state.pitch_rad == pytest.approx(np.radians(-45.0), abs=1e-6)
+    assert p.gimbal.attitude.pitch_rad == pytest.approx(np.radians(-45.0), abs=1e-6)
+    # 80 m north (40 m past it): re-aimed within 0.2 s, it looks back south; the yaw axis
+    # turns 180° at 90°/s in 2 s, so after 3 s it is there (±180°: the same direction)
+    t = fly(r, 80.0, 0.0, 40.0, 3.0, t0_us=1_000_000)
+    assert p.gimbal.target.yaw_rad == pytest.approx(np.pi)
+    yaw = r.sim.gimbal.state.yaw_rad  # relative to the heading (north)
+    assert abs(math.remainder(yaw - np.pi, 2 * np.pi)) < 1e-6
+    # ROI none: the gimbal stays where it points; a mission item (degE7) sets it again
+    assert p.handle(CMD_DO_SET_ROI_NONE, (), est_at(80, 0, 40), t)
+    assert p.gimbal.roi_ned_m is None
+    ok = p.handle(
+        CMD_DO_SET_ROI_LOCATION, (0, 0, 0, 0, lat * 1e7, lon * 1e7, 0.0), est_at(80, 0, 40),
+        t, xy_deg_e7=True,
+    )  # fmt: skip
+    assert ok and p.gimbal.roi_ned_m == pytest.approx((40.0, 0.0, 0.0), abs=1e-6)
+    # no position: refused
+    assert not p.handle(CMD_DO_SET_ROI_LOCATION, (0, 0, 0, 0, NAN, NAN, 0.0), est_at(0, 0, 9), t)
+    assert not p.handle(CMD_DO_SET_ROI_LOCATION, (0,) * 7, est_at(0, 0, 9), t)
