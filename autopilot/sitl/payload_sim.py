@@ -19,7 +19,8 @@ import numpy as np
 from autopilot.msg.camera import CameraFrame, GimbalAttitude, GimbalTarget
 from autopilot.msg.estimate import Estimate
 from autopilot.payload.payload import FirePayload
-from sim.gimbal import Gimbal, GimbalParams
+from sim.gimbal import Gimbal, GimbalParams, with_target
+from sim.gimbal import step as gimbal_step
 from sim.thermal_camera import (
     FireField,
     HotSpotTruth,
@@ -30,7 +31,8 @@ from sim.thermal_camera import (
 )
 
 GIMBAL_STEP_US = 20_000
-"""The gimbal device's control period (and the rate it reports its angles at)."""
+"""The gimbal device's control period (it reports its angles then, when they changed)."""
+_GIMBAL_STEP_S = GIMBAL_STEP_US * 1e-6
 TRUTH_FILE = "detections_truth.csv"
 
 Vec3 = tuple[float, float, float]
@@ -71,11 +73,12 @@ class PayloadSim:
         common case, costs no allocation)."""
         if now_us < self._next_gimbal_us:
             return None
+        self._next_gimbal_us = now_us + GIMBAL_STEP_US
         g = self.gimbal
         before = g.state
-        g.set_target(target)
-        g.step(GIMBAL_STEP_US * 1e-6, true_yaw_rad)
-        self._next_gimbal_us = now_us + GIMBAL_STEP_US
+        if target is not before.target:  # Gimbal.set_target and .step, inlined: per tick
+            g.state = with_target(before, target)
+        g.state = gimbal_step(g.state, g.params, _GIMBAL_STEP_S, true_yaw_rad)
         return None if g.state is before else g.attitude(now_us)
 
     def capture(
