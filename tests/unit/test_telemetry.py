@@ -11,12 +11,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
-from autopilot.sitl.failure_injection import (
-    FAILURE_UNIT_SENSOR_ACCEL,
-    FAILURE_UNIT_SENSOR_GPS,
-    FAILURE_UNIT_SENSOR_GYRO,
-    FAILURE_UNIT_SYSTEM_MOTOR,
-)
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
@@ -24,6 +18,12 @@ from autopilot.mavlink.codec import Codec
 from autopilot.mavlink.telemetry import VehicleTelemetry, VibrationMonitor
 from autopilot.mavlink.telemetry.health import PRESENT
 from autopilot.msg.estimate import Estimate, Quat, Vec3
+from autopilot.msg.fault import (
+    FAILURE_UNIT_SENSOR_ACCEL,
+    FAILURE_UNIT_SENSOR_GPS,
+    FAILURE_UNIT_SENSOR_GYRO,
+    FAILURE_UNIT_SYSTEM_MOTOR,
+)
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 from autopilot.msg.setpoint import ControlMode, Setpoint
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
