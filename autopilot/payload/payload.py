@@ -143,6 +143,8 @@ class FirePayload:
             return self._set_roi(p, xy_deg_e7, est)
         if command == CMD_IMAGE_START_CAPTURE:
             interval, count = p[1], p[2]
+            if math.isinf(interval) or math.isinf(count) or abs(count) >= 2**31:
+                return False  # an infinite interval or count cannot be scheduled (NaN: unset)
             self._photo_interval_s = interval if interval > 0.0 else 0.0
             self._photos_left = int(count) if count > 0.0 else (1 if interval <= 0 else -1)
             self._photo_distance_m = 0.0
@@ -153,7 +155,7 @@ class FirePayload:
             return True
         if command == CMD_DO_SET_CAM_TRIGG_DIST:
             dist = p[0]
-            if not (dist >= 0.0):
+            if not (0.0 <= dist < math.inf):
                 return False
             self._stop_photos()
             if dist > 0.0:  # a photo now (the first position), then every dist metres
@@ -163,7 +165,7 @@ class FirePayload:
             return True
         if command == CMD_DO_SET_CAM_TRIGG_INTERVAL:
             cycle_ms = p[0]
-            if not (cycle_ms >= 0.0):
+            if not (0.0 <= cycle_ms < math.inf):
                 return False
             self._stop_photos()
             if cycle_ms > 0.0:

@@ -18,6 +18,7 @@ from autopilot.msg.estimate import Estimate
 from autopilot.payload.payload import (
     CMD_DO_GIMBAL_MANAGER_PITCHYAW,
     CMD_DO_SET_CAM_TRIGG_DIST,
+    CMD_DO_SET_CAM_TRIGG_INTERVAL,
     CMD_DO_SET_ROI_LOCATION,
     CMD_DO_SET_ROI_NONE,
     CMD_IMAGE_START_CAPTURE,
@@ -210,3 +211,26 @@ def test_roi_points_the_gimbal_at_the_location_and_roi_none_stops() -> None:
     # no position: refused
     assert not p.handle(CMD_DO_SET_ROI_LOCATION, (0, 0, 0, 0, NAN, NAN, 0.0), est_at(0, 0, 9), t)
     assert not p.handle(CMD_DO_SET_ROI_LOCATION, (0,) * 7, est_at(0, 0, 9), t)
+
+
+@pytest.mark.parametrize(
+    ("command", "params"),
+    [
+        (CMD_IMAGE_START_CAPTURE, (0.0, math.inf, 1.0)),
+        (CMD_IMAGE_START_CAPTURE, (0.0, 1.0, math.inf)),
+        (CMD_IMAGE_START_CAPTURE, (0.0, 1.0, 1e30)),
+        (CMD_DO_SET_CAM_TRIGG_DIST, (math.inf, 0.0, 0.0)),
+        (CMD_DO_SET_CAM_TRIGG_INTERVAL, (math.inf, 0.0, 0.0)),
+    ],
+)
+def test_unschedulable_capture_parameters_are_refused_and_change_nothing(
+    command: int, params: tuple[float, ...]
+) -> None:
+    # found by the peer-input fuzz test: an infinite interval raised OverflowError at the
+    # next payload update (round(inf * 1e6)); now the command is refused
+    r = payload()
+    p = r.stack
+    assert not p.handle(command, params, est_at(0, 0, 20), 0)
+    fly(r, 0.0, 0.0, 20.0, 2.0)
+    assert [x for x in p.drain() if isinstance(x, PhotoTaken)] == []
+    assert p.photo_interval_s == 0.0
