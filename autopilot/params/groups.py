@@ -13,6 +13,7 @@ PARAM_MODULES: tuple[str, ...] = (
     "autopilot.navigation.mission_params",
     "autopilot.params.system",
     "autopilot.estimation.ekf_params",
+    "autopilot.estimation.battery",
     "autopilot.commander.motor_failure_detector",
     "autopilot.navigation.geofence",
     "autopilot.navigation.fence_check",

@@ -11,8 +11,6 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("MAV_TYPE", 13, 0, 40, "", "MAV_TYPE in HEARTBEAT (13 = hexarotor)", True),
     ParamDef("SYS_FAILURE_EN", 0, 0, 1, "", "Enable MAV_CMD_INJECT_FAILURE (1 = allowed)", True),
     ParamDef("SYS_AUTOSTART", 6001, 0, 9_999_999, "", "Airframe id (6001 = generic hexa x)", True),
-    ParamDef("BAT1_N_CELLS", 4, 1, 14, "", "Battery cells in series (reporting)", True),
-    ParamDef("BAT1_CAPACITY", 5000, 0, 100_000, "mAh", "Battery capacity (reporting)"),
     ParamDef("BAT_LOW_THR", 0.15, 0.12, 0.5, "norm", "Low battery level (warning)"),
     ParamDef("BAT_CRIT_THR", 0.07, 0.05, 0.5, "norm", "Critical battery level"),
     ParamDef("BAT_EMERGEN_THR", 0.05, 0.03, 0.5, "norm", "Emergency battery level"),
