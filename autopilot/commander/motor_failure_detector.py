@@ -18,6 +18,7 @@ import math
 from collections.abc import Sequence
 
 from autopilot.control.mixer import N_ROTORS, MixerGeometry
+from autopilot.msg.power import EscStatus
 from autopilot.params.registry import ParamDef, ParamStore
 
 PARAMS: tuple[ParamDef, ...] = (
@@ -39,7 +40,9 @@ PARAMS: tuple[ParamDef, ...] = (
         "How long a motor may lag its command before it is declared failed",
     ),
 )
-"""Not registered in autopilot/params/groups.py yet; the detector reads them when present."""
+"""Registered through autopilot/params/groups.py; the detector reads them when present."""
+
+RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 
 SPEED_FRACTION = 0.35
 """A motor below this fraction of the speed its duty should give is "not turning".
@@ -104,6 +107,15 @@ class MotorFailureDetector:
         if not dv > 0.0:
             return 0.0
         return (-kv + math.sqrt(kv * kv + 4.0 * a * dv)) / (2.0 * a)
+
+    def on_esc_status(
+        self, esc: EscStatus, duty: Sequence[float], battery_voltage_v: float, armed: bool
+    ) -> int:
+        """One ESC telemetry frame (rev/min, reported after ``duty`` was applied) -> mask."""
+        r = esc.rpm
+        k = RPM_TO_RAD_S
+        speeds = (r[0] * k, r[1] * k, r[2] * k, r[3] * k, r[4] * k, r[5] * k)
+        return self.update(esc.time_us, speeds, duty, battery_voltage_v, armed)
 
     def update(
         self,

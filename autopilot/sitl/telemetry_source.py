@@ -215,21 +215,25 @@ class VehicleTelemetry:
         return fix is not None and fix.fix_type >= 3 and self.v.now_us - fix.time_us < 1_500_000
 
     def battery_remaining_frac(self) -> float:
-        bp = self.v.config.vehicle.battery
-        used = self.v.plant.charge_used_c / (bp.capacity_ah * 3600.0)
-        return max(0.0, min(1.0, 1.0 - used))
+        """The battery estimator's state of charge (0..1; NaN before its first sample)."""
+        return self.v.battery_estimator.remaining_frac
+
+    def _battery_percent(self) -> int:
+        """remaining in %, -1 when unknown (MAVLink's convention)."""
+        r = self.battery_remaining_frac()
+        return round(r * 100) if math.isfinite(r) else -1
 
     def sys_status(self, sim_us: int) -> mav.MAVLink_message:
         present, enabled, healthy = self.sensor_bits()
-        s = self.v.plant
+        be = self.v.battery_estimator
         return mav.MAVLink_sys_status_message(
             present,
             enabled,
             healthy,
             200,
-            round(s.battery_voltage_v * 1000),
-            round(s.battery_current_a * 100),
-            round(self.battery_remaining_frac() * 100),
+            round(be.voltage_filtered_v * 1000),
+            round(be.current_filtered_a * 100),
+            self._battery_percent(),
             0,
             0,
             0,
@@ -242,22 +246,22 @@ class VehicleTelemetry:
         )
 
     def battery_status(self, sim_us: int) -> mav.MAVLink_message:
-        s = self.v.plant
-        bp = self.v.config.vehicle.battery
-        cell_mv = round(s.battery_voltage_v / bp.cells * 1000)
-        voltages = [cell_mv] * bp.cells + [65535] * (10 - bp.cells)
+        be = self.v.battery_estimator
+        cells = min(self.v.params.get_int("BAT1_N_CELLS"), 10)
+        cell_mv = round(be.voltage_filtered_v / cells * 1000)
+        voltages = [cell_mv] * cells + [65535] * (10 - cells)
         remaining = self.battery_remaining_frac()
-        consumed_mah = round(s.charge_used_c / 3.6)
+        consumed_mah = round(be.discharged_mah)
         return mav.MAVLink_battery_status_message(
             0,
             mav.MAV_BATTERY_FUNCTION_ALL,
             mav.MAV_BATTERY_TYPE_LIPO,
             2500,
             voltages[:10],
-            round(s.battery_current_a * 100),
+            round(be.current_filtered_a * 100),
             consumed_mah,
             -1,
-            round(remaining * 100),
+            self._battery_percent(),
             0,
             mav.MAV_BATTERY_CHARGE_STATE_OK
             if remaining > self.v.params.get("BAT_LOW_THR")

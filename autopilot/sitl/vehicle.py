@@ -22,6 +22,7 @@ import numpy as np
 from autopilot.commander.commander import Commander
 from autopilot.commander.motor_failure_detector import MotorFailureDetector
 from autopilot.control.cascade import ControlCascade
+from autopilot.estimation.battery import BatteryEstimator
 from autopilot.estimation.ekf import Ekf, EkfParams
 from autopilot.estimation.estimator import DragWindEstimator, NavEstimator
 from autopilot.lib.clock import US_PER_S, RateDivider, SimClock
@@ -50,6 +51,7 @@ from autopilot.msg.commander_events import (
 )
 from autopilot.msg.estimate import Estimate
 from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MissionItem
+from autopilot.msg.power import BatteryMonitorSample, EscStatus
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 from autopilot.navigation.fence_check import check_mission
 from autopilot.navigation.geofence import GeofenceMonitor
@@ -65,6 +67,8 @@ from autopilot.payload.payload import (
 from autopilot.sitl.failure_injection import MAV_CMD_INJECT_FAILURE, FailureInjection
 from autopilot.sitl.flight_log import FlightLog
 from autopilot.sitl.telemetry_source import VehicleTelemetry
+from sim.battery_monitor import BatteryMonitor, BatteryMonitorParams
+from sim.esc_telemetry import EscTelemetry, EscTelemetryParams
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
 from sim.plant import PlantState, initial_state, stepper
 from sim.sensors import SensorParams, SensorSuite
@@ -83,6 +87,12 @@ EKF_AUX_RATE_HZ = 10
 fusion costs ~40-60 us of numpy; the 50 Hz samples still feed HIGHRES_IMU and
 SCALED_PRESSURE). Height and heading change slowly; GNSS corrects both as well."""
 WIND_EST_RATE_HZ = 10
+ESC_TELEMETRY_RATE_HZ = SLOW_SENSOR_RATE_HZ
+"""ESC telemetry and the motor-failure detector run on the 50 Hz slow-sensor divider (a
+typical DShot telemetry rate; ~10 us per frame for both, detection within a frame)."""
+BATTERY_MONITOR_RATE_HZ = EKF_AUX_RATE_HZ
+"""The power module is read, and the battery estimate updated, on the 10 Hz aux divider
+(the failsafe judges the level at 5 Hz; the estimate's filters have 0.5-1 s time constants)."""
 GNSS_RECEIVER = GnssReceiverParams()
 """The vehicle's receiver: 10 Hz with 100 ms latency; each fix costs ~100 us in the
 receiver and ~140 us in the EKF (5 Hz would halve both, as PX4's Gazebo GPS plugin)."""
@@ -135,6 +145,8 @@ class VehicleConfig:
     scenario_path: Path | None = None
     """The file ``scenario`` was read from (None: the shipped default or built in code);
     written to the log's run.json so that the flight report draws the same map."""
+    battery_monitor: BatteryMonitorParams = field(default_factory=BatteryMonitorParams)
+    esc_telemetry: EscTelemetryParams = field(default_factory=EscTelemetryParams)
 
     @property
     def run_scenario(self) -> Scenario:
@@ -166,7 +178,10 @@ class Vehicle:
         self.params = params if params is not None else default_store()
         self.params.set("MAV_SYS_ID", config.sysid)
         self.clock = SimClock()
-        sensor_seed, gnss_seed, wind_seed, fire_seed, camera_seed = config.seed_sequence.spawn(5)
+        # children are numbered: spawning 7 keeps the first five streams of older runs
+        sensor_seed, gnss_seed, wind_seed, fire_seed, camera_seed, battery_seed, esc_seed = (
+            config.seed_sequence.spawn(7)
+        )
         self.sensors = SensorSuite(config.sensors, config.home, np.random.default_rng(sensor_seed))
         scenario = config.run_scenario
         self.world = World(scenario)
@@ -193,6 +208,15 @@ class Vehicle:
         self.cascade = ControlCascade(self.params, config.vehicle)
         self.failures = FailureInjection(self.params, config.seed)
         self.motor_fd = MotorFailureDetector(self.cascade.geometry, self.params)
+        self.battery_monitor = BatteryMonitor(
+            config.battery_monitor, np.random.default_rng(battery_seed)
+        )
+        self.esc_telemetry = EscTelemetry(
+            config.esc_telemetry, config.vehicle, np.random.default_rng(esc_seed)
+        )
+        self.battery_estimator = BatteryEstimator(self.params)
+        self._detected_mask = 0
+        """The detector's mask last handed to the allocation (ControlCascade.failed_motor_mask)."""
         self.missions = MissionStore()
         self.geofence = GeofenceMonitor(self.params)
         self.scenario_zones: tuple[Zone, ...] = zones_from_scenario(scenario)
@@ -239,6 +263,9 @@ class Vehicle:
         self.baro: BaroSample = self.sensors.baro(self.plant, 0)
         self.mag: MagSample = self.sensors.mag(self.plant, 0)
         self.gnss: GnssFix | None = None
+        self.battery: BatteryMonitorSample = self.battery_monitor.sample(self.plant, 0)
+        self.battery_estimator.update(self.battery)
+        self.esc: EscStatus = self.esc_telemetry.sample(self.plant, NO_DUTY, 0, 0)
         self._step = stepper(config.vehicle)
         self.estimator.advance(
             0, self.imu, self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz
@@ -284,10 +311,13 @@ class Vehicle:
         if fix is not None:
             self.gnss = fix
             estimator.on_gnss(fix, s.pos_ned_m)
-        if self._slow.due(now):
+        slow = self._slow.due(now)
+        if slow:
             self.baro = sensors.baro(s, now)
             self.mag = sensors.mag(s, now)
             if self._aux.due(now):
+                self.battery = self.battery_monitor.sample(s, now)
+                self.battery_estimator.update(self.battery)
                 self._aux_odd = not self._aux_odd
                 if self._aux_odd:
                     estimator.on_baro(self.baro)
@@ -296,12 +326,19 @@ class Vehicle:
         cascade = self.cascade
         if self._outer.due(now):
             self._outer_loop(estimator.current(), now)
-        if self.failures.active:  # ESC telemetry -> detector -> allocation (issue 3)
-            cascade.failed_motor_mask = self.motor_fd.update(
-                now, s.rotor_rad_s, self.duty, s.battery_voltage_v, self.commander.armed
+        if slow:  # ESC telemetry -> detector -> allocation (always on, as PX4's)
+            esc = self.esc_telemetry.sample(s, self.duty, self.failed_motor_mask, now)
+            self.esc = esc
+            mask = self.motor_fd.on_esc_status(
+                esc, self.duty, self.battery_estimator.voltage_filtered_v, self.commander.armed
             )
+            if mask != self._detected_mask:  # the allocation hears of changes only
+                self._detected_mask = mask
+                cascade.failed_motor_mask = mask
         duty = cascade.update_inner(
-            estimator.inner(s.quat_wxyz, imu.gyro_rad_s), s.battery_voltage_v, _FAST_DT_S
+            estimator.inner(s.quat_wxyz, imu.gyro_rad_s),
+            self.battery_estimator.voltage_filtered_v,
+            _FAST_DT_S,
         )
         # a disarm (or kill) between outer ticks stops the motors at once
         self.duty = duty if self.commander.armed else NO_DUTY
@@ -327,9 +364,8 @@ class Vehicle:
                 est, self.commander.armed and not self.plant.on_ground, 1.0 / WIND_EST_RATE_HZ
             )
         if self._battery_div.due(now):
-            self.commander.on_battery(
-                self.telemetry.battery_remaining_frac(), self.plant.battery_voltage_v, now
-            )
+            be = self.battery_estimator
+            self.commander.on_battery(be.remaining_frac, be.voltage_filtered_v, now)
         if self.motor_fd.land_requested:  # PX4 COM_ACT_FAIL_ACT = land
             self.motor_fd.acknowledge()
             self._command_self(MAV_CMD_NAV_LAND, (math.nan,) * 7, est, now)

@@ -4,8 +4,9 @@ In-process Vehicle, driven through MAVLink as a ground station would: arm, take 
 20 m, optionally cruise north at 5 m/s, INJECT_FAILURE motor i OFF. The autopilot learns
 of it only from ESC speeds (MotorFailureDetector), reallocates over five rotors and asks
 to land; the test sends NAV_LAND when it does (the commander's own reaction is the
-commander's business). Measured here (seed 0): detection 112 ms after the failure
-(80 ms FD_ACT_MOT_TOUT + ~32 ms for the dead rotor to fall below 35 % of its command);
+commander's business). Measured here (seed 0): detection 120 ms after the failure
+(80 ms FD_ACT_MOT_TOUT + ~32 ms for the dead rotor to fall below 35 % of its command, on
+ESC telemetry frames 20 ms apart);
 max tilt 8-10 deg hovering, 19-24 deg cruising; touchdown 0.4 m (hover) / 5.4 m (cruise,
 braking from 5 m/s) from the failure point.
 """
@@ -105,9 +106,8 @@ def test_one_motor_off_at_20_m_lands_upright_within_10_m(motor: int, cruise: boo
 
 
 def test_detector_stays_quiet_through_a_healthy_takeoff_cruise_and_landing() -> None:
-    # force the detector on (it normally runs only once a failure has been injected)
+    # the detector is always on, fed by the ESC telemetry (no failure injected here)
     v = Vehicle(VehicleConfig(links=1))
-    v.failures.active = True
     v.params.set("MIS_TAKEOFF_ALT", 20.0)
     v.run_for(1.0)
     assert send_command(v, 400, 1.0) == 0

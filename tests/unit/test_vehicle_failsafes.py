@@ -15,6 +15,7 @@ import math
 import pytest
 
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+from sim.battery import state_of_charge
 from sim.failures import tilt_rad
 from tests.unit.inproc_gcs import Gcs
 
@@ -136,23 +137,41 @@ def test_no_false_loss_when_the_wall_clock_jumps_during_a_stall() -> None:
 
 
 # ---- battery (BAT_LOW_THR 0.15, BAT_CRIT_THR 0.07, BAT_EMERGEN_THR 0.05, COM_LOW_BAT_ACT) ---
+# The failsafe acts on the battery estimator's charge (autopilot.estimation.battery), not on
+# the plant's: a WRONG battery (a failed cell) loses charge the coulomb count cannot see, so
+# the estimate learns of it from the voltage, within seconds.
+
+
+def true_charge(v: Vehicle) -> float:
+    return state_of_charge(v.config.vehicle.battery, v.plant.charge_used_c)
+
+
+def estimate_follows(v: Vehicle) -> bool:
+    return abs(v.telemetry.battery_remaining_frac() - true_charge(v)) < 0.01
+
+
+def said_yet(gcs: Gcs, text: str) -> bool:
+    return any(s.startswith(text) for _, _, s in gcs.texts)
 
 
 def test_critical_battery_with_com_low_bat_act_2_lands_where_it_is_and_disarms() -> None:
     v, gcs = flying_mission(COM_LOW_BAT_ACT=2)
-    remaining = v.telemetry.battery_remaining_frac()
+    remaining = true_charge(v)
     assert 0.9 < remaining < 1.0  # ~0.975 after 20 s of flight
+    assert estimate_follows(v)  # the coulomb count and the voltage agree
     # each battery WRONG injection halves the remaining charge: 0.975 -> 0.49 -> 0.24 ->
     # 0.12 (< 0.15: low) -> 0.061 (< 0.07: critical, > 0.05: not yet emergency)
     for _ in range(3):
         assert gcs.command(INJECT_FAILURE, FAILURE_UNIT_BATTERY, FAILURE_WRONG) == 0
         gcs.fly(1.0)
-    assert v.telemetry.battery_remaining_frac() == pytest.approx(remaining / 8, rel=0.02)
+    assert true_charge(v) == pytest.approx(remaining / 8, rel=0.02)
+    assert gcs.fly(15.0, until=lambda: estimate_follows(v))  # measured (seed 0): 2.5 s
+    gcs.fly(0.5)  # judged at 5 Hz, announced at the next outer tick
     gcs.said("Low battery level, return advised")
     assert gcs.mode == AUTO_MISSION and gcs.failsafe_texts() == []  # low only warns
     assert gcs.command(INJECT_FAILURE, FAILURE_UNIT_BATTERY, FAILURE_WRONG) == 0
+    assert gcs.fly(15.0, until=lambda: said_yet(gcs, "Critical battery level"))
     at_failsafe = v.plant.pos_ned_m
-    gcs.fly(1.0)
     t_crit = gcs.said("Critical battery level, land now")
     # the level is judged at 5 Hz (BATTERY_REPORT_HZ) and announced at the next outer tick
     assert gcs.said("Failsafe: critical battery, landing") == t_crit
@@ -171,7 +190,7 @@ def test_critical_battery_with_com_low_bat_act_3_returns_home_and_disarms() -> N
     gcs.fly(1.0)
     assert gcs.failsafe_texts() == []  # 0.975 is above every level
     assert gcs.command(INJECT_FAILURE, FAILURE_UNIT_BATTERY, FAILURE_WRONG) == 0
-    gcs.fly(1.0)
+    assert gcs.fly(15.0, until=lambda: said_yet(gcs, "Critical battery level"))
     t_crit = gcs.said("Critical battery level, land now")
     assert gcs.said("Failsafe: critical battery, returning") == t_crit
     assert 0.0 <= gcs.mode_at(AUTO_RTL) - t_crit <= 1.0 + STEP_S
