@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -50,17 +50,38 @@ class EscTelemetryParams:
                 raise ValueError(f"EscTelemetryParams.{name} must be >= 0, got {v!r}")
 
 
-class EscTelemetry:
-    """Six ESCs reading the plant's rotors; nothing reads a clock."""
+# the frame is built without the frozen __init__'s per-field object.__setattr__ (50 Hz)
+_new = object.__new__
+_SET_T, _SET_RPM, _SET_A = (getattr(EscStatus, f.name).__set__ for f in fields(EscStatus))
 
-    __slots__ = ("_buf", "_i", "_inv_rm", "_kv", "_rng", "params")
+
+class EscTelemetry:
+    """Six ESCs reading the plant's rotors; nothing reads a clock.
+
+    ``sample`` runs at the ESC telemetry rate in the vehicle's tick, so it works in ADC
+    counts with its constants premultiplied (~3 us for the six)."""
+
+    __slots__ = ("_buf", "_i", "_k", "_rng", "params")
 
     def __init__(
         self, params: EscTelemetryParams, vehicle: VehicleParams, rng: np.random.Generator
     ) -> None:
         self.params = params
-        self._kv = vehicle.motor_kv_v_s
-        self._inv_rm = 1.0 / vehicle.motor_resistance_ohm
+        p = params
+        # rpm counts per rad/s, noise in counts, the count, the slowest speed seen (rad/s),
+        # Kv, 1 / R_m, current noise in counts, the current count
+        rpm_lsb = p.rpm_lsb if p.rpm_lsb > 0.0 else 1e-9
+        a_lsb = p.current_lsb_a if p.current_lsb_a > 0.0 else 1e-9
+        self._k = (
+            RAD_S_TO_RPM / rpm_lsb,
+            p.rpm_noise / rpm_lsb,
+            rpm_lsb,
+            p.min_rpm / RAD_S_TO_RPM,
+            vehicle.motor_kv_v_s,
+            1.0 / (vehicle.motor_resistance_ohm * a_lsb),
+            p.current_noise_a / a_lsb,
+            a_lsb,
+        )
         self._rng = rng
         self._buf: list[float] = []
         self._i = 0
@@ -71,31 +92,63 @@ class EscTelemetry:
         """The six ESCs' report of state ``s`` driven by ``duty`` (the commanded duties;
         motors in ``failed_mask`` get none)."""
         i = self._i
-        if i + 2 * N_ESC > len(self._buf):
-            self._buf = self._rng.standard_normal(1024).tolist()
+        buf = self._buf
+        if i + 2 * N_ESC > len(buf):
+            buf = self._buf = self._rng.standard_normal(1020).tolist()
             i = 0
         self._i = i + 2 * N_ESC
-        buf = self._buf
-        p = self.params
-        rpm_lsb, rpm_sd, rpm_min = p.rpm_lsb, p.rpm_noise, p.min_rpm
-        a_lsb, a_sd = p.current_lsb_a, p.current_noise_a
+        k_rpm, sd_rpm, lsb_rpm, w_min, kv, k_amp, sd_amp, lsb_amp = self._k
         v = s.battery_voltage_v
-        kv, inv_rm = self._kv, self._inv_rm
-        rpm = [0.0] * N_ESC
-        amps = [0.0] * N_ESC
-        for k, w in enumerate(s.rotor_rad_s):
-            r = w * RAD_S_TO_RPM
-            if r >= rpm_min:
-                r = round((r + rpm_sd * buf[i + k]) / rpm_lsb) * rpm_lsb
-                rpm[k] = r if r > 0.0 else 0.0
-            if failed_mask >> k & 1:
-                continue
+        rotors = s.rotor_rad_s
+        w0, w1, w2, w3, w4, w5 = rotors
+        n0, n1, n2, n3, n4, n5, m0, m1, m2, m3, m4, m5 = buf[i : i + 12]
+        d0, d1, d2, d3, d4, d5 = duty
+        # written out for the six (a loop or comprehension costs twice as much)
+        rpm: tuple[float, ...] = (
+            round(w0 * k_rpm + sd_rpm * n0) * lsb_rpm if w0 >= w_min else 0.0,
+            round(w1 * k_rpm + sd_rpm * n1) * lsb_rpm if w1 >= w_min else 0.0,
+            round(w2 * k_rpm + sd_rpm * n2) * lsb_rpm if w2 >= w_min else 0.0,
+            round(w3 * k_rpm + sd_rpm * n3) * lsb_rpm if w3 >= w_min else 0.0,
+            round(w4 * k_rpm + sd_rpm * n4) * lsb_rpm if w4 >= w_min else 0.0,
+            round(w5 * k_rpm + sd_rpm * n5) * lsb_rpm if w5 >= w_min else 0.0,
+        )
+        amps: tuple[float, ...] = (
+            round(d0 * (d0 * v - kv * w0) * k_amp + sd_amp * m0) * lsb_amp if d0 > 0.0 else 0.0,
+            round(d1 * (d1 * v - kv * w1) * k_amp + sd_amp * m1) * lsb_amp if d1 > 0.0 else 0.0,
+            round(d2 * (d2 * v - kv * w2) * k_amp + sd_amp * m2) * lsb_amp if d2 > 0.0 else 0.0,
+            round(d3 * (d3 * v - kv * w3) * k_amp + sd_amp * m3) * lsb_amp if d3 > 0.0 else 0.0,
+            round(d4 * (d4 * v - kv * w4) * k_amp + sd_amp * m4) * lsb_amp if d4 > 0.0 else 0.0,
+            round(d5 * (d5 * v - kv * w5) * k_amp + sd_amp * m5) * lsb_amp if d5 > 0.0 else 0.0,
+        )
+        if min(rpm) < 0.0:  # noise below a crawling rotor's speed: 0
+            rpm = tuple([r if r > 0.0 else 0.0 for r in rpm])
+        if failed_mask or min(amps) < 0.0 or max(duty) > 1.0:
+            amps = self._clamped(amps, rotors, duty, v, failed_mask, buf[i + 6 : i + 12])
+        out = _new(EscStatus)
+        _SET_T(out, time_us)
+        _SET_RPM(out, rpm)
+        _SET_A(out, amps)
+        return out
+
+    def _clamped(
+        self,
+        amps: tuple[float, ...],
+        rotors: Sequence[float],
+        duty: Sequence[float],
+        v: float,
+        failed_mask: int,
+        noise: Sequence[float],
+    ) -> tuple[float, ...]:
+        """The rare cases: a duty above 1 (the ESC saturates), no regeneration reported
+        (>= 0 A), no power to a failed motor."""
+        _, _, _, _, kv, k_amp, sd_amp, lsb_amp = self._k
+        out = list(amps)
+        for k in range(N_ESC):
             d = duty[k]
-            if not d > 0.0:
-                continue  # an idle ESC drives nothing and reports 0 A
-            if d > 1.0:
-                d = 1.0
-            a = d * (d * v - kv * w) * inv_rm + a_sd * buf[i + N_ESC + k]
-            if a > 0.0:
-                amps[k] = round(a / a_lsb) * a_lsb
-        return EscStatus(time_us, tuple(rpm), tuple(amps))  # type: ignore[arg-type]
+            if failed_mask >> k & 1:
+                out[k] = 0.0
+            elif d > 1.0:
+                out[k] = round((v - kv * rotors[k]) * k_amp + sd_amp * noise[k]) * lsb_amp
+            if out[k] < 0.0:
+                out[k] = 0.0
+        return tuple(out)

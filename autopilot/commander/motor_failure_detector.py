@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from math import sqrt
 
 from autopilot.control.mixer import N_ROTORS, MixerGeometry
 from autopilot.msg.power import EscStatus
@@ -42,7 +43,7 @@ PARAMS: tuple[ParamDef, ...] = (
 )
 """Registered through autopilot/params/groups.py; the detector reads them when present."""
 
-RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+_STOPPED = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 SPEED_FRACTION = 0.35
 """A motor below this fraction of the speed its duty should give is "not turning".
@@ -57,6 +58,7 @@ class MotorFailureDetector:
         "_a",
         "_enabled",
         "_kv",
+        "_rpm_k",
         "_since_us",
         "_thr",
         "_timeout_us",
@@ -68,6 +70,8 @@ class MotorFailureDetector:
     def __init__(self, geometry: MixerGeometry, params: ParamStore | None = None) -> None:
         self._a = geometry.motor_resistance_ohm * geometry.kq_nm_s2 / geometry.motor_kt_nm_a
         self._kv = geometry.motor_kv_v_s
+        self._rpm_k = SPEED_FRACTION * 60.0 / (2.0 * math.pi) / (2.0 * self._a)
+        """rev/min per unit of (-Kv + sqrt(...)) at the "not turning" fraction."""
         self._enabled = True
         self._thr = 0.2
         self._timeout_us = 80_000
@@ -111,11 +115,33 @@ class MotorFailureDetector:
     def on_esc_status(
         self, esc: EscStatus, duty: Sequence[float], battery_voltage_v: float, armed: bool
     ) -> int:
-        """One ESC telemetry frame (rev/min, reported after ``duty`` was applied) -> mask."""
-        r = esc.rpm
-        k = RPM_TO_RAD_S
-        speeds = (r[0] * k, r[1] * k, r[2] * k, r[3] * k, r[4] * k, r[5] * k)
-        return self.update(esc.time_us, speeds, duty, battery_voltage_v, armed)
+        """One ESC telemetry frame (rev/min, reported after ``duty`` was applied) -> mask.
+
+        The same test as :meth:`update`, in rev/min and inlined: it runs on every frame
+        (50 Hz) in the vehicle's tick. A motor lags when
+        rpm < SPEED_FRACTION x 60 / (2 pi) x (-Kv + sqrt(Kv^2 + 4 a d V)) / (2a)."""
+        if not armed or not self._enabled:
+            return self.update(esc.time_us, _STOPPED, duty, battery_voltage_v, armed)
+        a4v = 4.0 * self._a * battery_voltage_v
+        kv = self._kv
+        kv2 = kv * kv
+        k = self._rpm_k
+        thr = self._thr
+        mask = self.mask
+        since = self._since_us
+        now_us = esc.time_us
+        for i, (r, d) in enumerate(zip(esc.rpm, duty, strict=True)):
+            if d > thr and not mask >> i & 1 and a4v > 0.0 and r < k * (sqrt(kv2 + a4v * d) - kv):
+                if since[i] < 0:
+                    since[i] = now_us
+                elif now_us - since[i] >= self._timeout_us:
+                    self.mask |= 1 << i
+                    if self.detected_at_us < 0:
+                        self.detected_at_us = now_us
+                    self.land_requested = True
+            elif since[i] >= 0:
+                since[i] = -1
+        return self.mask
 
     def update(
         self,

@@ -115,3 +115,24 @@ def test_the_failure_detector_names_a_failed_motor_from_esc_frames() -> None:
     ]
     assert masks == [0, 0, 0, 0, 0b010000, 0b010000]
     assert fd.detected_at_us == t0 + 80_000 and fd.land_requested
+
+
+def test_the_frame_check_in_rpm_agrees_with_the_speed_check_in_rad_s() -> None:
+    # on_esc_status is update() inlined in rev/min: same frames, same decisions
+    from autopilot.commander.motor_failure_detector import MotorFailureDetector
+    from autopilot.control.cascade import ControlCascade
+    from autopilot.msg.power import EscStatus
+    from autopilot.params.registry import default_store
+
+    geom = ControlCascade(default_store(), DEFAULT_VEHICLE).geometry
+    a, b = MotorFailureDetector(geom), MotorFailureDetector(geom)
+    rng = np.random.default_rng(8)
+    for k in range(400):
+        duty = tuple(rng.uniform(0.0, 0.8, 6).tolist())
+        w = [a.expected_speed_rad_s(d, 15.5) * rng.uniform(0.2, 0.5) for d in duty]
+        rpm = tuple(x * RAD_S_TO_RPM for x in w)
+        t = 20_000 * k
+        m1 = a.on_esc_status(EscStatus(t, rpm, (0.0,) * 6), duty, 15.5, True)  # type: ignore[arg-type]
+        m2 = b.update(t, [r / RAD_S_TO_RPM for r in rpm], duty, 15.5, True)
+        assert m1 == m2 and a.detected_at_us == b.detected_at_us, k
+    assert a.mask != 0  # speeds of 20-50 % of the expected: some motors were declared
