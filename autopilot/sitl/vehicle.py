@@ -87,12 +87,10 @@ EKF_AUX_RATE_HZ = 10
 fusion costs ~40-60 us of numpy; the 50 Hz samples still feed HIGHRES_IMU and
 SCALED_PRESSURE). Height and heading change slowly; GNSS corrects both as well."""
 WIND_EST_RATE_HZ = 10
-ESC_TELEMETRY_RATE_HZ = SLOW_SENSOR_RATE_HZ
-"""ESC telemetry and the motor-failure detector run on the 50 Hz slow-sensor divider (a
-typical DShot telemetry rate; ~10 us per frame for both, detection within a frame)."""
-BATTERY_MONITOR_RATE_HZ = EKF_AUX_RATE_HZ
-"""The power module is read, and the battery estimate updated, on the 10 Hz aux divider
-(the failsafe judges the level at 5 Hz; the estimate's filters have 0.5-1 s time constants)."""
+# ESC telemetry and the motor-failure detector run on the slow-sensor divider (50 Hz, a
+# typical ESC telemetry rate; ~6 us per frame for both). The power module is read, and the
+# battery estimate updated, on the aux divider (10 Hz: the failsafe judges the level at 5 Hz
+# and the estimate's filters have 0.5-1 s time constants).
 GNSS_RECEIVER = GnssReceiverParams()
 """The vehicle's receiver: 10 Hz with 100 ms latency; each fix costs ~100 us in the
 receiver and ~140 us in the EKF (5 Hz would halve both, as PX4's Gazebo GPS plugin)."""
