@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from math import floor
 
 import numpy as np
 
@@ -59,7 +60,7 @@ class EscTelemetry:
     """Six ESCs reading the plant's rotors; nothing reads a clock.
 
     ``sample`` runs at the ESC telemetry rate in the vehicle's tick, so it works in ADC
-    counts with its constants premultiplied (~3 us for the six)."""
+    counts with its constants premultiplied (~2 us for the six)."""
 
     __slots__ = ("_buf", "_i", "_k", "_rng", "params")
 
@@ -101,54 +102,64 @@ class EscTelemetry:
         v = s.battery_voltage_v
         rotors = s.rotor_rad_s
         w0, w1, w2, w3, w4, w5 = rotors
-        n0, n1, n2, n3, n4, n5, m0, m1, m2, m3, m4, m5 = buf[i : i + 12]
+        noise = buf[i : i + 12]
+        n0, n1, n2, n3, n4, n5, m0, m1, m2, m3, m4, m5 = noise
         d0, d1, d2, d3, d4, d5 = duty
-        # written out for the six (a loop or comprehension costs twice as much)
+        # written out for the six, rounding with floor(x + 0.5) (a loop, a comprehension or
+        # round() cost twice as much); the rare cases are redone one ESC at a time below
         rpm: tuple[float, ...] = (
-            round(w0 * k_rpm + sd_rpm * n0) * lsb_rpm if w0 >= w_min else 0.0,
-            round(w1 * k_rpm + sd_rpm * n1) * lsb_rpm if w1 >= w_min else 0.0,
-            round(w2 * k_rpm + sd_rpm * n2) * lsb_rpm if w2 >= w_min else 0.0,
-            round(w3 * k_rpm + sd_rpm * n3) * lsb_rpm if w3 >= w_min else 0.0,
-            round(w4 * k_rpm + sd_rpm * n4) * lsb_rpm if w4 >= w_min else 0.0,
-            round(w5 * k_rpm + sd_rpm * n5) * lsb_rpm if w5 >= w_min else 0.0,
+            floor(w0 * k_rpm + sd_rpm * n0 + 0.5) * lsb_rpm,
+            floor(w1 * k_rpm + sd_rpm * n1 + 0.5) * lsb_rpm,
+            floor(w2 * k_rpm + sd_rpm * n2 + 0.5) * lsb_rpm,
+            floor(w3 * k_rpm + sd_rpm * n3 + 0.5) * lsb_rpm,
+            floor(w4 * k_rpm + sd_rpm * n4 + 0.5) * lsb_rpm,
+            floor(w5 * k_rpm + sd_rpm * n5 + 0.5) * lsb_rpm,
         )
         amps: tuple[float, ...] = (
-            round(d0 * (d0 * v - kv * w0) * k_amp + sd_amp * m0) * lsb_amp if d0 > 0.0 else 0.0,
-            round(d1 * (d1 * v - kv * w1) * k_amp + sd_amp * m1) * lsb_amp if d1 > 0.0 else 0.0,
-            round(d2 * (d2 * v - kv * w2) * k_amp + sd_amp * m2) * lsb_amp if d2 > 0.0 else 0.0,
-            round(d3 * (d3 * v - kv * w3) * k_amp + sd_amp * m3) * lsb_amp if d3 > 0.0 else 0.0,
-            round(d4 * (d4 * v - kv * w4) * k_amp + sd_amp * m4) * lsb_amp if d4 > 0.0 else 0.0,
-            round(d5 * (d5 * v - kv * w5) * k_amp + sd_amp * m5) * lsb_amp if d5 > 0.0 else 0.0,
+            floor(d0 * (d0 * v - kv * w0) * k_amp + sd_amp * m0 + 0.5) * lsb_amp,
+            floor(d1 * (d1 * v - kv * w1) * k_amp + sd_amp * m1 + 0.5) * lsb_amp,
+            floor(d2 * (d2 * v - kv * w2) * k_amp + sd_amp * m2 + 0.5) * lsb_amp,
+            floor(d3 * (d3 * v - kv * w3) * k_amp + sd_amp * m3 + 0.5) * lsb_amp,
+            floor(d4 * (d4 * v - kv * w4) * k_amp + sd_amp * m4 + 0.5) * lsb_amp,
+            floor(d5 * (d5 * v - kv * w5) * k_amp + sd_amp * m5 + 0.5) * lsb_amp,
         )
-        if min(rpm) < 0.0:  # noise below a crawling rotor's speed: 0
-            rpm = tuple([r if r > 0.0 else 0.0 for r in rpm])
-        if failed_mask or min(amps) < 0.0 or max(duty) > 1.0:
-            amps = self._clamped(amps, rotors, duty, v, failed_mask, buf[i + 6 : i + 12])
+        if (
+            failed_mask
+            or min(rotors) < w_min
+            or min(duty) <= 0.0
+            or max(duty) > 1.0
+            or min(rpm) < 0.0
+            or min(amps) < 0.0
+        ):
+            rpm, amps = self._one_by_one(rotors, duty, v, failed_mask, noise)
         out = _new(EscStatus)
         _SET_T(out, time_us)
         _SET_RPM(out, rpm)
         _SET_A(out, amps)
         return out
 
-    def _clamped(
+    def _one_by_one(
         self,
-        amps: tuple[float, ...],
         rotors: Sequence[float],
         duty: Sequence[float],
         v: float,
         failed_mask: int,
         noise: Sequence[float],
-    ) -> tuple[float, ...]:
-        """The rare cases: a duty above 1 (the ESC saturates), no regeneration reported
-        (>= 0 A), no power to a failed motor."""
-        _, _, _, _, kv, k_amp, sd_amp, lsb_amp = self._k
-        out = list(amps)
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The frame with the rare cases: a rotor too slow to see (0 rpm), an idle ESC or
+        a failed motor (no power: 0 A), a duty above 1 (the ESC saturates), no negative
+        readings (no regeneration reported)."""
+        k_rpm, sd_rpm, lsb_rpm, w_min, kv, k_amp, sd_amp, lsb_amp = self._k
+        rpm = [0.0] * N_ESC
+        amps = [0.0] * N_ESC
         for k in range(N_ESC):
+            w = rotors[k]
+            if w >= w_min:
+                r = floor(w * k_rpm + sd_rpm * noise[k] + 0.5) * lsb_rpm
+                rpm[k] = r if r > 0.0 else 0.0
             d = duty[k]
-            if failed_mask >> k & 1:
-                out[k] = 0.0
-            elif d > 1.0:
-                out[k] = round((v - kv * rotors[k]) * k_amp + sd_amp * noise[k]) * lsb_amp
-            if out[k] < 0.0:
-                out[k] = 0.0
-        return tuple(out)
+            if d > 0.0 and not failed_mask >> k & 1:
+                d = d if d < 1.0 else 1.0
+                a = floor(d * (d * v - kv * w) * k_amp + sd_amp * noise[N_ESC + k] + 0.5)
+                amps[k] = a * lsb_amp if a > 0 else 0.0
+        return tuple(rpm), tuple(amps)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from math import sqrt
 
 from autopilot.control.mixer import N_ROTORS, MixerGeometry
 from autopilot.msg.power import EscStatus
@@ -57,11 +56,12 @@ class MotorFailureDetector:
     __slots__ = (
         "_a",
         "_enabled",
+        "_inv_rpm_k",
         "_kv",
-        "_rpm_k",
         "_since_us",
         "_thr",
         "_timeout_us",
+        "_timing",
         "detected_at_us",
         "land_requested",
         "mask",
@@ -70,8 +70,8 @@ class MotorFailureDetector:
     def __init__(self, geometry: MixerGeometry, params: ParamStore | None = None) -> None:
         self._a = geometry.motor_resistance_ohm * geometry.kq_nm_s2 / geometry.motor_kt_nm_a
         self._kv = geometry.motor_kv_v_s
-        self._rpm_k = SPEED_FRACTION * 60.0 / (2.0 * math.pi) / (2.0 * self._a)
-        """rev/min per unit of (-Kv + sqrt(...)) at the "not turning" fraction."""
+        self._inv_rpm_k = 2.0 * self._a * 2.0 * math.pi / 60.0 / SPEED_FRACTION
+        """x per rev/min in :meth:`on_esc_status`."""
         self._enabled = True
         self._thr = 0.2
         self._timeout_us = 80_000
@@ -83,6 +83,8 @@ class MotorFailureDetector:
             if "FD_ACT_MOT_TOUT" in params:
                 self._timeout_us = round(params.get("FD_ACT_MOT_TOUT") * 1000.0)
         self._since_us: list[int] = [-1] * N_ROTORS
+        self._timing = False
+        """A lag timer runs (some ``_since_us`` >= 0): :meth:`on_esc_status` takes its loop."""
         self.mask = 0
         """Failed motors (bit i = motor i+1), for ControlCascade.failed_motor_mask."""
         self.detected_at_us = -1
@@ -99,6 +101,7 @@ class MotorFailureDetector:
         since = self._since_us
         for i in range(N_ROTORS):
             since[i] = -1
+        self._timing = False
 
     def acknowledge(self) -> None:
         """The commander has acted on ``land_requested``."""
@@ -117,30 +120,50 @@ class MotorFailureDetector:
     ) -> int:
         """One ESC telemetry frame (rev/min, reported after ``duty`` was applied) -> mask.
 
-        The same test as :meth:`update`, in rev/min and inlined: it runs on every frame
-        (50 Hz) in the vehicle's tick. A motor lags when
-        rpm < SPEED_FRACTION x 60 / (2 pi) x (-Kv + sqrt(Kv^2 + 4 a d V)) / (2a)."""
+        The same test as :meth:`update`, inlined and without the square root: it runs on
+        every frame (50 Hz) in the vehicle's tick. With x = rpm / (SPEED_FRACTION x 60 /
+        (2 pi) / (2a)), i.e. x = 2a Omega / SPEED_FRACTION, the motor lags when
+        x < -Kv + sqrt(Kv^2 + 4 a d V), i.e. (x >= 0) when x (x + 2 Kv) < 4 a d V."""
         if not armed or not self._enabled:
             return self.update(esc.time_us, _STOPPED, duty, battery_voltage_v, armed)
         a4v = 4.0 * self._a * battery_voltage_v
-        kv = self._kv
-        kv2 = kv * kv
-        k = self._rpm_k
+        kv2 = 2.0 * self._kv
+        inv_k = self._inv_rpm_k
         thr = self._thr
+        r0, r1, r2, r3, r4, r5 = esc.rpm
+        d0, d1, d2, d3, d4, d5 = duty
+        x0, x1, x2, x3 = r0 * inv_k, r1 * inv_k, r2 * inv_k, r3 * inv_k
+        x4, x5 = r4 * inv_k, r5 * inv_k
+        if not self._timing and not (
+            (d0 > thr and x0 * (x0 + kv2) < a4v * d0)
+            or (d1 > thr and x1 * (x1 + kv2) < a4v * d1)
+            or (d2 > thr and x2 * (x2 + kv2) < a4v * d2)
+            or (d3 > thr and x3 * (x3 + kv2) < a4v * d3)
+            or (d4 > thr and x4 * (x4 + kv2) < a4v * d4)
+            or (d5 > thr and x5 * (x5 + kv2) < a4v * d5)
+        ):
+            return self.mask  # the usual frame: every motor turns as commanded, no timer runs
         mask = self.mask
         since = self._since_us
         now_us = esc.time_us
+        timing = False
         for i, (r, d) in enumerate(zip(esc.rpm, duty, strict=True)):
-            if d > thr and not mask >> i & 1 and a4v > 0.0 and r < k * (sqrt(kv2 + a4v * d) - kv):
+            x = r * inv_k
+            if d > thr and x * (x + kv2) < a4v * d and not mask >> i & 1:
                 if since[i] < 0:
                     since[i] = now_us
+                    timing = True
                 elif now_us - since[i] >= self._timeout_us:
                     self.mask |= 1 << i
                     if self.detected_at_us < 0:
                         self.detected_at_us = now_us
                     self.land_requested = True
+                    since[i] = -1
+                else:
+                    timing = True
             elif since[i] >= 0:
                 since[i] = -1
+        self._timing = timing
         return self.mask
 
     def update(
@@ -178,4 +201,5 @@ class MotorFailureDetector:
                 if self.detected_at_us < 0:
                     self.detected_at_us = now_us
                 self.land_requested = True
+        self._timing = max(since) >= 0
         return self.mask

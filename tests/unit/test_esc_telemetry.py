@@ -127,12 +127,19 @@ def test_the_frame_check_in_rpm_agrees_with_the_speed_check_in_rad_s() -> None:
     geom = ControlCascade(default_store(), DEFAULT_VEHICLE).geometry
     a, b = MotorFailureDetector(geom), MotorFailureDetector(geom)
     rng = np.random.default_rng(8)
+    declared = 0
     for k in range(400):
         duty = tuple(rng.uniform(0.0, 0.8, 6).tolist())
-        w = [a.expected_speed_rad_s(d, 15.5) * rng.uniform(0.2, 0.5) for d in duty]
+        w = [a.expected_speed_rad_s(d, 15.5) * rng.uniform(0.25, 0.45) for d in duty]
         rpm = tuple(x * RAD_S_TO_RPM for x in w)
         t = 20_000 * k
+        if k % 7 == 3:  # now and then every motor healthy: the frame check's short cut
+            rpm = tuple(a.expected_speed_rad_s(d, 15.5) * RAD_S_TO_RPM for d in duty)
         m1 = a.on_esc_status(EscStatus(t, rpm, (0.0,) * 6), duty, 15.5, True)  # type: ignore[arg-type]
         m2 = b.update(t, [r / RAD_S_TO_RPM for r in rpm], duty, 15.5, True)
         assert m1 == m2 and a.detected_at_us == b.detected_at_us, k
-    assert a.mask != 0  # speeds of 20-50 % of the expected: some motors were declared
+        declared |= m1
+        if k % 100 == 99:  # disarm: both forget
+            assert a.on_esc_status(EscStatus(t, rpm, (0.0,) * 6), duty, 15.5, False) == 0  # type: ignore[arg-type]
+            assert b.update(t, rpm, duty, 15.5, False) == 0
+    assert declared != 0  # speeds of 25-45 % of the expected (35 %): some were declared
