@@ -247,9 +247,10 @@ class VehicleTelemetry:
 
     def battery_status(self, sim_us: int) -> mav.MAVLink_message:
         be = self.v.battery_estimator
-        cells = min(self.v.params.get_int("BAT1_N_CELLS"), 10)
+        cells = self.v.params.get_int("BAT1_N_CELLS")
         cell_mv = round(be.voltage_filtered_v / cells * 1000)
-        voltages = [cell_mv] * cells + [65535] * (10 - cells)
+        shown = min(cells, 10)  # the message has ten cells
+        voltages = [cell_mv] * shown + [65535] * (10 - shown)
         remaining = self.battery_remaining_frac()
         consumed_mah = round(be.discharged_mah)
         return mav.MAVLink_battery_status_message(
