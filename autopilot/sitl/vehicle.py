@@ -87,10 +87,13 @@ EKF_AUX_RATE_HZ = 10
 fusion costs ~40-60 us of numpy; the 50 Hz samples still feed HIGHRES_IMU and
 SCALED_PRESSURE). Height and heading change slowly; GNSS corrects both as well."""
 WIND_EST_RATE_HZ = 10
-# ESC telemetry and the motor-failure detector run on the slow-sensor divider (50 Hz, a
-# typical ESC telemetry rate; ~6 us per frame for both). The power module is read, and the
-# battery estimate updated, on the aux divider (10 Hz: the failsafe judges the level at 5 Hz
-# and the estimate's filters have 0.5-1 s time constants).
+ESC_TELEMETRY_RATE_HZ = 25
+"""ESC telemetry frames, each checked by the motor-failure detector (always on): ~10 us per
+frame for both in the tick, so 50 Hz cost ~8 % of lockstep speed and 25 Hz ~1 %; detection
+takes 140 ms instead of 120 ms (FD_ACT_MOT_TOUT 80 ms + spin-down + a frame). Checked
+on the slow-sensor ticks."""
+# The power module is read, and the battery estimate updated, on the aux divider (10 Hz:
+# the failsafe judges the level at 5 Hz, the estimate's filters have 0.5-1 s time constants).
 GNSS_RECEIVER = GnssReceiverParams()
 """The vehicle's receiver: 10 Hz with 100 ms latency; each fix costs ~100 us in the
 receiver and ~140 us in the EKF (5 Hz would halve both, as PX4's Gazebo GPS plugin)."""
@@ -256,6 +259,7 @@ class Vehicle:
         self._aux = RateDivider(EKF_AUX_RATE_HZ)
         self._aux_odd = False
         self._wind_div = RateDivider(WIND_EST_RATE_HZ)
+        self._esc_div = RateDivider(ESC_TELEMETRY_RATE_HZ)
         self._battery_div = RateDivider(BATTERY_REPORT_HZ)
         self.imu: ImuSample = self.sensors.imu(self.plant, 0)
         self.baro: BaroSample = self.sensors.baro(self.plant, 0)
@@ -324,7 +328,7 @@ class Vehicle:
         cascade = self.cascade
         if self._outer.due(now):
             self._outer_loop(estimator.current(), now)
-        if slow:  # ESC telemetry -> detector -> allocation (always on, as PX4's)
+        if slow and self._esc_div.due(now):  # ESC telemetry -> detector -> allocation
             esc = self.esc_telemetry.sample(s, self.duty, self.failed_motor_mask, now)
             self.esc = esc
             mask = self.motor_fd.on_esc_status(

@@ -4,11 +4,10 @@ In-process Vehicle, driven through MAVLink as a ground station would: arm, take 
 20 m, optionally cruise north at 5 m/s, INJECT_FAILURE motor i OFF. The autopilot learns
 of it only from ESC speeds (MotorFailureDetector), reallocates over five rotors and asks
 to land; the test sends NAV_LAND when it does (the commander's own reaction is the
-commander's business). Measured here (seed 0): detection 120 ms after the failure
-(80 ms FD_ACT_MOT_TOUT + ~32 ms for the dead rotor to fall below 35 % of its command, on
-ESC telemetry frames 20 ms apart);
-max tilt 8-10 deg hovering, 19-24 deg cruising; touchdown 0.4 m (hover) / 5.4 m (cruise,
-braking from 5 m/s) from the failure point.
+commander's business). Measured here (seed 0): detection 140 ms after the failure
+(~32 ms for the dead rotor to fall below 35 % of its command, then 80 ms FD_ACT_MOT_TOUT,
+on ESC telemetry frames 40 ms apart); max tilt 10-12 deg hovering, 18-24 deg cruising;
+touchdown 0.4 m (hover) / 5.3-5.6 m (cruise, braking from 5 m/s) from the failure point.
 """
 
 from __future__ import annotations

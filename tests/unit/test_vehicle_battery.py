@@ -84,7 +84,7 @@ def test_a_whole_standard_mission_without_failures_has_no_motor_failure_detectio
     assert v.landed_and_disarmed
     flown_s = v.now_us / 1e6
     assert flown_s > 300.0
-    assert frames == pytest.approx(50 * flown_s, abs=2)  # ESC telemetry at 50 Hz throughout
+    assert frames == pytest.approx(25 * flown_s, abs=2)  # ESC telemetry at 25 Hz throughout
     assert v.cascade.failed_motor_mask == 0
     # and the charge the stack counted agrees with the pack after the whole flight
     assert v.battery_estimator.remaining_frac == pytest.approx(true_charge(v), abs=0.02)
