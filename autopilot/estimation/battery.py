@@ -98,6 +98,7 @@ class BatteryEstimator:
     __slots__ = (
         "_last_us",
         "_ocv_cell_v",
+        "_p",
         "_params",
         "current_filtered_a",
         "discharged_mah",
@@ -108,6 +109,8 @@ class BatteryEstimator:
 
     def __init__(self, params: ParamStore) -> None:
         self._params = params
+        self._p = self._read_params()
+        params.on_change(self._on_param_change)
         self._last_us = -1
         self._ocv_cell_v = math.nan
         self.voltage_filtered_v = math.nan
@@ -125,13 +128,26 @@ class BatteryEstimator:
     def initialized(self) -> bool:
         return self._last_us >= 0
 
+    def _read_params(self) -> tuple[int, float, float, float, float]:
+        """(cells, capacity mAh, R per cell, V empty, V charged), read once per change."""
+        g = self._params.get
+        return (
+            max(round(g("BAT1_N_CELLS")), 1),
+            g("BAT1_CAPACITY"),
+            g("BAT1_R_INTERNAL"),
+            g("BAT1_V_EMPTY"),
+            g("BAT1_V_CHARGED"),
+        )
+
+    def _on_param_change(self, name: str, value: float) -> None:
+        if name.startswith("BAT1_"):
+            self._p = self._read_params()
+
     def update(self, m: BatteryMonitorSample) -> None:
         """Fold in one power-module reading (samples in time order)."""
-        g = self._params.get
-        n = max(round(g("BAT1_N_CELLS")), 1)
-        capacity_mah = g("BAT1_CAPACITY")
+        n, capacity_mah, r_cell, v_empty, v_charged = self._p
         amps = m.current_a if m.current_a > 0.0 else 0.0
-        ocv_cell = m.voltage_v / n + g("BAT1_R_INTERNAL") * amps
+        ocv_cell = m.voltage_v / n + r_cell * amps
         if self._last_us < 0:  # PX4 resets the filters on the first sample
             dt = 0.0
             self.voltage_filtered_v = m.voltage_v
@@ -148,7 +164,7 @@ class BatteryEstimator:
         self._last_us = m.time_us
         drawn_mah = amps * dt * MAH_PER_AS
         self.discharged_mah += drawn_mah
-        soc_v = charge_from_cell_voltage(self._ocv_cell_v, g("BAT1_V_EMPTY"), g("BAT1_V_CHARGED"))
+        soc_v = charge_from_cell_voltage(self._ocv_cell_v, v_empty, v_charged)
         self.remaining_voltage_frac = soc_v
         soc = self.remaining_frac
         if not capacity_mah > 0.0 or math.isnan(soc_v):

@@ -127,3 +127,17 @@ def test_samples_out_of_order_are_refused() -> None:
     e.update(BatteryMonitorSample(1000, 16.0, 1.0))
     with pytest.raises(ValueError, match="time order"):
         e.update(BatteryMonitorSample(0, 16.0, 1.0))
+
+
+def test_parameter_changes_apply_at_the_next_sample() -> None:
+    store = default_store()
+    e = BatteryEstimator(store)
+    e.update(BatteryMonitorSample(0, 16.56, 10.0))  # full: 1.0
+    store.set("BAT1_V_CHARGED", 4.3)  # now 4.2 V per cell is below full
+    e.update(BatteryMonitorSample(100_000, 16.56, 10.0))
+    # (4.2 - 3.3) / (4.3 - 3.3) = 0.9 of the span: between 0.76 / 0.9 (0.9) and 1.0,
+    # 0.9 + 0.1 x (0.9 - 0.8444) / (1 - 0.8444) = 0.9357
+    assert e.remaining_voltage_frac == pytest.approx(0.935714, abs=1e-5)
+    store.set("BAT1_CAPACITY", -1)
+    e.update(BatteryMonitorSample(200_000, 16.56, 10.0))
+    assert e.remaining_frac == e.remaining_voltage_frac  # voltage alone
