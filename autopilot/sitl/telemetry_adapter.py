@@ -2,14 +2,13 @@
 
 ``StackTelemetryView`` hands telemetry the flight stack's objects and the sensor messages
 the stack received, and nothing of the simulator: no plant, world, receiver internals or
-wind truth. The one exception is the battery, which has no monitor in the stack yet:
-``PlantBattery`` reads the plant's charge and voltage as telemetry always did, behind
-``BatteryView``, so that a battery monitor/estimator replaces it here and nowhere else.
+wind truth. The battery is the stack's battery estimator (over the simulated power
+module's samples), behind ``BatteryView``. The estimator is read through the vehicle at
+each call, so a switch of SYS_EST_TRUTH reaches telemetry at once.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from autopilot.lib.geodesy import GeoOrigin
@@ -25,55 +24,55 @@ from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 from autopilot.msg.setpoint import Setpoint
 
 if TYPE_CHECKING:
+    from autopilot.estimation.battery import BatteryEstimator
+    from autopilot.params.registry import ParamStore
     from autopilot.sitl.vehicle import Vehicle
 
 
-class PlantBattery:
-    """BatteryView over the plant's battery state (truth: to be replaced by the stack's
-    battery monitor + estimator)."""
+class EstimatedBattery:
+    """BatteryView over the stack's battery estimator (filtered measured voltage and
+    current, counted charge, estimated state of charge; NaN before the first sample)."""
 
-    __slots__ = ("_capacity_c", "_cells", "_v")
+    __slots__ = ("_est", "_params")
 
-    def __init__(self, vehicle: Vehicle) -> None:
-        self._v = vehicle
-        bp = vehicle.config.vehicle.battery
-        self._capacity_c = bp.capacity_ah * 3600.0
-        self._cells = bp.cells
+    def __init__(self, estimator: BatteryEstimator, params: ParamStore) -> None:
+        self._est = estimator
+        self._params = params
 
     @property
     def voltage_v(self) -> float:
-        return self._v.plant.battery_voltage_v
+        return self._est.voltage_filtered_v
 
     @property
     def current_a(self) -> float:
-        return self._v.plant.battery_current_a
+        return self._est.current_filtered_a
 
     @property
     def consumed_mah(self) -> float:
-        return self._v.plant.charge_used_c / 3.6  # 1 mAh = 3.6 C
+        return self._est.discharged_mah
 
     @property
     def cells(self) -> int:
-        return self._cells
+        return self._params.get_int("BAT1_N_CELLS")
 
     def remaining_frac(self) -> float:
-        used = self._v.plant.charge_used_c / self._capacity_c
-        return max(0.0, min(1.0, 1.0 - used))
+        return self._est.remaining_frac
 
 
 class StackTelemetryView:
     """TelemetryView over a running Vehicle's flight stack (see the module docstring)."""
 
-    __slots__ = ("_clock", "_estimator", "_v", "battery", "estimate", "vibration")
+    __slots__ = ("_clock", "_v", "battery", "vibration")
 
     def __init__(self, vehicle: Vehicle, vibration: VibrationMonitor) -> None:
         self._v = vehicle
         self._clock = vehicle.clock
-        self._estimator = vehicle.estimator
-        self.estimate: Callable[[], Estimate] = vehicle.estimator.latest
-        """The estimate of the last outer-loop tick (see NavEstimator.latest)."""
         self.vibration = vibration
-        self.battery = PlantBattery(vehicle)
+        self.battery = EstimatedBattery(vehicle.battery_estimator, vehicle.params)
+
+    def estimate(self) -> Estimate:
+        """The estimate of the last outer-loop tick (see NavEstimator.latest)."""
+        return self._v.estimator.latest()
 
     @property
     def sysid(self) -> int:
@@ -121,7 +120,7 @@ class StackTelemetryView:
 
     @property
     def estimator(self) -> EstimatorView:
-        return self._estimator
+        return self._v.estimator
 
     @property
     def wind(self) -> WindView:

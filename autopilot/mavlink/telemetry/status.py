@@ -7,6 +7,8 @@ plugs in behind :class:`~.view.BatteryView`)."""
 
 from __future__ import annotations
 
+import math
+
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot import __version__
@@ -85,9 +87,9 @@ class StatusTelemetry:
             enabled,
             healthy,
             200,
-            round(b.voltage_v * 1000),
-            round(b.current_a * 100),
-            round(b.remaining_frac() * 100),
+            _finite_int(b.voltage_v * 1000, -1),
+            _finite_int(b.current_a * 100, -1),
+            _percent(b.remaining_frac()),
             0,
             0,
             0,
@@ -102,8 +104,9 @@ class StatusTelemetry:
     def battery_status(self, sim_us: int) -> mav.MAVLink_message:
         b = self.v.battery
         cells = b.cells
-        cell_mv = round(b.voltage_v / cells * 1000)
-        voltages = [cell_mv] * cells + [65535] * (10 - cells)
+        cell_mv = _finite_int(b.voltage_v / cells * 1000, 65535)  # 65535: unknown
+        shown = min(cells, 10)  # the message has ten cells
+        voltages = [cell_mv] * shown + [65535] * (10 - shown)
         remaining = b.remaining_frac()
         return mav.MAVLink_battery_status_message(
             0,
@@ -111,10 +114,10 @@ class StatusTelemetry:
             mav.MAV_BATTERY_TYPE_LIPO,
             2500,
             voltages[:10],
-            round(b.current_a * 100),
+            _finite_int(b.current_a * 100, -1),
             round(b.consumed_mah),
             -1,
-            round(remaining * 100),
+            _percent(remaining),
             0,
             mav.MAV_BATTERY_CHARGE_STATE_OK
             if remaining > self.v.param("BAT_LOW_THR")
@@ -129,3 +132,13 @@ class StatusTelemetry:
 
     def payload_extended_sys_state(self, sim_us: int) -> bytes:
         return _ESS_PACK(mav.MAV_VTOL_STATE_UNDEFINED, self._commander.landed_state)
+
+
+def _finite_int(x: float, unknown: int) -> int:
+    """``round(x)``, or MAVLink's "unknown" value before the first measurement (NaN)."""
+    return round(x) if math.isfinite(x) else unknown
+
+
+def _percent(frac: float) -> int:
+    """A 0..1 fraction in whole percent; -1 (unknown) before the estimator's first sample."""
+    return round(frac * 100) if math.isfinite(frac) else -1
