@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import common as mav
 
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from autopilot.tools.bench import open_field_scenario, standard_mission
@@ -57,7 +58,8 @@ def test_telemetry_reports_the_measurement_and_the_estimate() -> None:
     assert st.battery_remaining > round(true_charge(v) * 100) + 10  # not the truth
     # the reported voltage is the filtered reading (tau 1 s): it lags the pack's drop
     assert v.plant.battery_voltage_v < be.voltage_filtered_v < full_v
-    bs = v.telemetry.battery_status(v.now_us)
+    bs = v.telemetry.build(mav.MAVLINK_MSG_ID_BATTERY_STATUS, v.now_us)
+    assert bs is not None
     assert bs.voltages[:4] == [round(be.voltage_filtered_v / 4 * 1000)] * 4
     assert bs.voltages[4] == 65535
     assert bs.current_consumed == round(be.discharged_mah)
