@@ -4,8 +4,9 @@ against the real vehicle process in the default fire scenario.
 sim/scenarios/fire_survey.toml: ignition at t = 0 at (200, -300) m north/east of home, the
 head running toward 060° at 0.5 m/s. The survey covers 200 m x 150 m around the ignition
 at 40 m; by the time the vehicle is over it (~1-2 min sim) the fire is a few tens of
-metres across, so at least one track must lie within 20 m of the ignition point (the
-ignition also sits in the scenario's GPS-degraded strip, +5 m error).
+metres across. Every reported fire must lie on the fire: within FIRE_TOLERANCE_M of the
+area burnt by the time of its last report (the scenario's fire model, rebuilt here with
+the vehicle's seed; the ignition sits in the GPS-degraded strip, +2.5 m error).
 """
 
 from __future__ import annotations
@@ -19,8 +20,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from shapely.geometry import Point
 
 from autopilot.lib.geodesy import PX4_SITL_HOME
+from autopilot.sitl.vehicle import VehicleConfig, _fire_model
+from sim.fire import FireModel
+from sim.world import load_scenario
 from tests.integration.vehicle_process import VehicleProcess, free_udp_port
 
 pytestmark = pytest.mark.integration
@@ -28,6 +33,21 @@ pytestmark = pytest.mark.integration
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "sim" / "scenarios" / "fire_survey.toml"
 IGNITION_NE_M = (200.0, -300.0)
+FIRE_TOLERANCE_M = 10.0
+"""Degraded-strip error 2.5 m + the estimate's eph (~2 m there) + geolocation (p95 2.5 m
+in `hexsitl bench fire`) + the spread of a track's 10 s detection mean over the front."""
+VEHICLE_SEED = 1  # the vehicle_factory default (tests/integration/vehicle_process.py)
+
+
+def _scenario_fire() -> FireModel:
+    """The fire the vehicle process flies over: the same scenario and seed stream."""
+    cfg = VehicleConfig(seed=VEHICLE_SEED, scenario=load_scenario(SCENARIO))
+    # the vehicle's fourth seed child is the fire's (Vehicle.__init__: sensor, gnss, wind, fire)
+    fire = _fire_model(cfg.run_scenario, cfg.seed_sequence.spawn(4)[3])
+    assert fire is not None
+    return fire
+
+
 AREA = "125,-400;125,-200;275,-200;275,-400"
 
 
@@ -64,13 +84,16 @@ def test_fire_survey_reports_the_ignition(
     with table.open() as f:
         rows = list(csv.DictReader(f))
     assert rows, report
-    errors_m = []
+    fire = _scenario_fire()
+    errors_m, off_fire_m = [], []
     for row in rows:
         n, e, _ = PX4_SITL_HOME.to_ned(float(row["lat_deg"]), float(row["lon_deg"]), 0.0)
         errors_m.append(math.hypot(n - IGNITION_NE_M[0], e - IGNITION_NE_M[1]))
+        burnt = fire.perimeter(float(row["last_seen_s"]))  # x north, y east
+        off_fire_m.append(burnt.distance(Point(n, e)))
     print(f"fire_survey: {len(rows)} tracks, nearest to the ignition {min(errors_m):.1f} m, "
-          f"{wall_s:.1f} s wall")  # fmt: skip
-    assert min(errors_m) < 20.0, report
+          f"farthest off the burnt area {max(off_fire_m):.1f} m, {wall_s:.1f} s wall")  # fmt: skip
+    assert max(off_fire_m) <= FIRE_TOLERANCE_M, report
 
 
 @pytest.mark.timeout(30)
