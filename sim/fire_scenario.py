@@ -27,7 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from autopilot.lib.geodesy import GeoOrigin
-from sim.fire import FUEL_MODELS, NON_FUEL
+from sim.fire_behaviour import FUEL_MODELS, NON_FUEL
 from sim.world import Point, Polygon, ScenarioError, _Fields, _pair, _polygon
 
 MAX_CELLS = 250_000
