@@ -14,6 +14,7 @@ from autopilot.lib.geodesy import PX4_SITL_HOME
 from autopilot.msg.mission_item import MISSION_TYPE_MISSION, MissionItem
 from autopilot.navigation.mission_validation import ACCEPTED, validate_item, validate_plan
 from autopilot.navigation.zones import circle_zone, polygon_zone
+from autopilot.tools import survey_lawnmower
 from autopilot.tools import survey_patterns as sp
 
 RECT = Polygon([(0.0, 0.0), (200.0, 0.0), (200.0, 100.0), (0.0, 100.0)])
@@ -381,10 +382,10 @@ def test_cell_order_is_the_shortest_tour_of_the_cells() -> None:
             [
                 seg
                 for c, o in zip(perm, corners, strict=True)
-                for seg in sp._cell_path(cells[c], ys, o[0], o[1])
+                for seg in survey_lawnmower._cell_path(cells[c], ys, o[0], o[1])
             ]
         )
         for perm in itertools.permutations(range(3))
         for corners in itertools.product(itertools.product((True, False), repeat=2), repeat=3)
     )
-    assert tour(sp._order_cells(cells, ys, start)) == pytest.approx(best)
+    assert tour(survey_lawnmower._order_cells(cells, ys, start)) == pytest.approx(best)
