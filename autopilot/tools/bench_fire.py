@@ -28,525 +28,78 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import re
-import statistics
-import time
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, replace
-from importlib import resources
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 from shapely.geometry import Polygon
 
 from autopilot.lib.config_error import ConfigError
-from autopilot.sitl.flight_log import COLUMNS
-from autopilot.tools.coverage import achieved_coverage, planned_coverage, survey_lines
-from autopilot.tools.detection_truth import ScoredDetection, join_truth
-from sim.world import Scenario, ScenarioError, load_scenario
-
-FloatArray = npt.NDArray[np.float64]
-Log = Mapping[str, FloatArray]
-
-DEMO_PLAN = "fire_survey_demo.plan"
-DEMO_SCENARIO = "fire_survey.toml"
-DEMO_POLYGON_NE_M: tuple[tuple[float, float], ...] = (
-    (100.0, -400.0),
-    (100.0, -200.0),
-    (300.0, -200.0),
-    (300.0, -400.0),
+from autopilot.tools.bench_fire_flight import (
+    DEMO_POLYGON_NE_M,
+    MAX_SIM_S,
+    Flight,
+    demo_plan_path,
+    demo_scenario_path,
+    fly,
+    open_variant,
+    strip_degraded_tables,
 )
-"""The demo plan's survey area (``hexsitl plan survey --polygon=100,-400;...``)."""
+from autopilot.tools.bench_fire_metrics import (
+    ErrorStats,
+    FloatArray,
+    error_stats,
+    first_confirmed_fire_s,
+    first_detection_s,
+    join_detections,
+    takeoff_time_s,
+    track_counts,
+)
+from autopilot.tools.bench_fire_scoring import (
+    RunResult,
+    VariantSummary,
+    format_table,
+    score_flight,
+    summarize_variant,
+)
+from autopilot.tools.coverage import planned_coverage, survey_lines
+from sim.world import load_scenario
+
+__all__ = [
+    "DEMO_POLYGON_NE_M",
+    "MAX_SIM_S",
+    "VARIANTS",
+    "BenchResult",
+    "ErrorStats",
+    "Flight",
+    "RunResult",
+    "VariantSummary",
+    "add_arguments",
+    "demo_plan_path",
+    "demo_scenario_path",
+    "error_stats",
+    "first_confirmed_fire_s",
+    "first_detection_s",
+    "fly",
+    "format_table",
+    "join_detections",
+    "open_variant",
+    "parse_polygon",
+    "run",
+    "run_bench",
+    "score_flight",
+    "strip_degraded_tables",
+    "summarize_variant",
+    "takeoff_time_s",
+    "track_counts",
+]
+"""The bench's names: this module runs the variants and seeds and is the command; the
+metrics (bench_fire_metrics), the flights (bench_fire_flight) and the scores
+(bench_fire_scoring) are re-exported here."""
+
 VARIANTS = ("degraded", "open")
-MAX_SIM_S = 1800.0
-"""A flight not landed by then is stopped and reported as not completed."""
-CONFIRM_COUNT = 2
-"""Detections that confirm a track (autopilot.payload.fire_detection.DetectionTracker default)."""
-_TIME_TOL_S = 1e-3
-
-
-def demo_plan_path() -> Path:
-    return Path(str(resources.files("gcs_scripts.missions").joinpath(DEMO_PLAN)))
-
-
-def demo_scenario_path() -> Path:
-    return Path(str(resources.files("sim.scenarios").joinpath(DEMO_SCENARIO)))
-
-
-# ------------------------------------------------------------------------------ variants
-
-_TABLE_RE = re.compile(r"^\s*\[")
-
-
-def strip_degraded_tables(toml_text: str) -> str:
-    """The scenario text without its ``[[gps_degraded]]`` tables (each runs to the next
-    table header); comments and everything else are kept."""
-    out: list[str] = []
-    skipping = False
-    for line in toml_text.splitlines(keepends=True):
-        if _TABLE_RE.match(line):
-            skipping = line.strip().replace(" ", "") == "[[gps_degraded]]"
-        if not skipping:
-            out.append(line)
-    return "".join(out)
-
-
-def open_variant(scenario: Scenario, path: Path, out_dir: Path) -> tuple[Scenario, Path]:
-    """``scenario`` with no GPS-degraded area, and a TOML file of it in ``out_dir`` (the
-    flight report reads the map from run.json's scenario path, which must not draw the strip).
-    """
-    open_sc = replace(scenario, degraded_areas=())
-    out_dir.mkdir(parents=True, exist_ok=True)
-    dst = out_dir / f"{path.stem}_open.toml"
-    dst.write_text(strip_degraded_tables(path.read_text(encoding="utf-8")), encoding="utf-8")
-    try:
-        written = load_scenario(dst)
-    except ScenarioError as exc:  # pragma: no cover - the shipped file always parses
-        raise ConfigError(f"--scenario: its open variant does not load: {exc}") from None
-    if written != open_sc:
-        raise ConfigError(f"--scenario: {dst} differs from the scenario without degraded areas")
-    return open_sc, dst
-
-
-# ------------------------------------------------------------------------------- metrics
-
-
-@dataclass(frozen=True, slots=True)
-class ErrorStats:
-    count: int
-    mean_m: float
-    median_m: float
-    p95_m: float
-    max_m: float
-
-
-def error_stats(errors_m: Sequence[float] | FloatArray) -> ErrorStats:
-    """Mean, median, 95th percentile (linear interpolation) and max of the finite values."""
-    x = np.asarray(errors_m, dtype=float)
-    x = x[np.isfinite(x)]
-    if x.size == 0:
-        return ErrorStats(0, math.nan, math.nan, math.nan, math.nan)
-    return ErrorStats(
-        int(x.size),
-        float(np.mean(x)),
-        float(np.median(x)),
-        float(np.percentile(x, 95.0)),
-        float(np.max(x)),
-    )
-
-
-def takeoff_time_s(log: Log) -> float:
-    """First row armed and off the ground (NaN: never)."""
-    air = np.flatnonzero((log["armed"] > 0.5) & (log["on_ground"] < 0.5))
-    return float(log["time_s"][air[0]]) if air.size else math.nan
-
-
-def first_detection_s(records: Sequence[ScoredDetection]) -> float:
-    """Time of the first detection that is a fire, not a false alarm (NaN: none)."""
-    return min((r.time_s for r in records if not r.false_alarm), default=math.nan)
-
-
-def first_confirmed_fire_s(
-    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
-) -> float:
-    """When the first track holding a real fire detection reached ``confirm_count``
-    detections: the time the vehicle reports "Fire N at ..." (NaN: never)."""
-    by_track: dict[int, list[ScoredDetection]] = {}
-    for r in sorted(records, key=lambda r: r.time_s):
-        by_track.setdefault(r.track_id, []).append(r)
-    times = [
-        rs[confirm_count - 1].time_s
-        for rs in by_track.values()
-        if len(rs) >= confirm_count and any(not r.false_alarm for r in rs)
-    ]
-    return min(times, default=math.nan)
-
-
-@dataclass(frozen=True, slots=True)
-class TrackCounts:
-    detections: int
-    """Detections of a real fire."""
-    false_alarms: int
-    """Detections of no fire (sun-warmed ground)."""
-    tracks: int
-    """Confirmed tracks (>= confirm_count detections) holding a real fire detection."""
-    false_tracks: int
-    """Confirmed tracks made only of false alarms: what the ground station wrongly hears."""
-
-
-def track_counts(
-    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
-) -> TrackCounts:
-    by_track: dict[int, list[bool]] = {}
-    for r in records:
-        by_track.setdefault(r.track_id, []).append(r.false_alarm)
-    confirmed = [fa for fa in by_track.values() if len(fa) >= confirm_count]
-    false_tracks = sum(1 for fa in confirmed if all(fa))
-    n_false = sum(1 for r in records if r.false_alarm)
-    return TrackCounts(len(records) - n_false, n_false, len(confirmed) - false_tracks, false_tracks)
-
-
-@dataclass(frozen=True)
-class DetectionGeometry:
-    """The real fire detections of a run, each joined with the log row it was made at."""
-
-    time_s: FloatArray
-    error_ne_m: FloatArray
-    """(k, 2) reported - true cell centre."""
-    est_error_ne_m: FloatArray
-    """(k, 2) estimated - true vehicle position at the detection."""
-    est_eph_m: FloatArray
-    """The estimate's own eph at the detection."""
-    receiver_eph_m: FloatArray
-    """The GNSS receiver's eph of the fix in use."""
-    vehicle_ne_m: FloatArray
-    """(k, 2) true vehicle position."""
-
-    @property
-    def error_m(self) -> FloatArray:
-        return np.hypot(self.error_ne_m[:, 0], self.error_ne_m[:, 1])
-
-    @property
-    def est_error_m(self) -> FloatArray:
-        return np.hypot(self.est_error_ne_m[:, 0], self.est_error_ne_m[:, 1])
-
-    @property
-    def residual_m(self) -> FloatArray:
-        """|(reported - true) - (estimate - truth)|: the part a position error does not
-        explain (heading error x ground range, height error x ground range / height)."""
-        d = self.error_ne_m - self.est_error_ne_m
-        return np.hypot(d[:, 0], d[:, 1])
-
-    def inside(self, polygons: Sequence[Polygon]) -> npt.NDArray[np.bool_]:
-        """Per detection: the vehicle was inside one of ``polygons`` ((n, e) coordinates)."""
-        import shapely
-
-        out = np.zeros(self.time_s.shape, dtype=bool)
-        for p in polygons:
-            out |= shapely.contains_xy(p, self.vehicle_ne_m[:, 0], self.vehicle_ne_m[:, 1])
-        return out
-
-
-def join_detections(
-    records: Sequence[ScoredDetection], log: Log, est_eph_m: FloatArray
-) -> DetectionGeometry:
-    """Match each real fire detection to the log row with its time (the payload runs in the
-    outer tick that logs the row). ``est_eph_m`` has one value per log row. Raises
-    ValueError when a detection has no row within 1 ms."""
-    real = [r for r in records if not r.false_alarm]
-    t_log = log["time_s"]
-    if est_eph_m.shape != t_log.shape:
-        raise ValueError("est_eph_m needs one value per log row")
-    t = np.array([r.time_s for r in real], dtype=float)
-    idx = np.clip(np.searchsorted(t_log, t - _TIME_TOL_S), 0, max(t_log.size - 1, 0))
-    if t.size and (t_log.size == 0 or np.any(np.abs(t_log[idx] - t) > _TIME_TOL_S)):
-        raise ValueError("a detection has no flight-log row at its time")
-    rep = np.array([(r.reported_n_m, r.reported_e_m) for r in real], dtype=float).reshape(-1, 2)
-    tru = np.array([(r.true_n_m, r.true_e_m) for r in real], dtype=float).reshape(-1, 2)
-    veh = np.column_stack((log["n_m"][idx], log["e_m"][idx]))
-    est = np.column_stack((log["est_n_m"][idx], log["est_e_m"][idx]))
-    return DetectionGeometry(
-        time_s=t,
-        error_ne_m=rep - tru,
-        est_error_ne_m=est - veh,
-        est_eph_m=est_eph_m[idx],
-        receiver_eph_m=log["gnss_eph_m"][idx],
-        vehicle_ne_m=veh,
-    )
-
-
-def _mean(x: FloatArray) -> float:
-    x = x[np.isfinite(x)]
-    return float(np.mean(x)) if x.size else math.nan
-
-
-# ------------------------------------------------------------------------------- flights
-
-
-@dataclass(frozen=True)
-class Flight:
-    """What one headless flight left behind."""
-
-    log: dict[str, FloatArray]
-    records: tuple[ScoredDetection, ...]
-    """The stack's detection records joined with the simulator's truth of each hot spot."""
-    est_eph_m: FloatArray
-    """The estimate's eph at every log row (the flight log does not keep it)."""
-    sim_s: float
-    wall_s: float
-    landed: bool
-    ignition_s: float
-
-
-def fly(
-    scenario: Scenario,
-    scenario_path: Path,
-    plan: Path,
-    seed: int,
-    *,
-    log_dir: Path | None = None,
-    max_sim_s: float = MAX_SIM_S,
-    clock: Callable[[], float] = time.perf_counter,
-) -> Flight:
-    """Fly ``plan`` headless with auto-start until landed and disarmed (or ``max_sim_s``);
-    write the logs to ``log_dir`` when given. ``clock`` times the flight (wall seconds)."""
-    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
-
-    cfg = VehicleConfig(
-        home=scenario.home,
-        seed=seed,
-        auto_start=True,
-        scenario=scenario,
-        scenario_path=scenario_path,
-    )
-    v = Vehicle(cfg)
-    v.preload_plan(plan)
-    rows = v.log.rows
-    eph: list[float] = []
-    end_us = round(max_sim_s * 1e6)
-    tick = v.tick
-    t0 = clock()
-    while not v.landed_and_disarmed and v.now_us < end_us:
-        tick()
-        if len(rows) != len(eph):  # a new outer-tick row: keep the estimate's eph with it
-            eph.append(v.estimate.eph_m)
-    wall = clock() - t0
-    if log_dir is not None:
-        v.save_logs(log_dir)
-    arr = v.log.as_array()
-    fire = scenario.fire
-    ign = min((i.time_s for i in fire.ignitions), default=math.nan) if fire else math.nan
-    return Flight(
-        log={c: arr[:, i] for i, c in enumerate(COLUMNS)},
-        records=tuple(join_truth(v.payload.tracker.records, v.payload_sim.truth)),
-        est_eph_m=np.asarray(eph, dtype=float),
-        sim_s=v.now_us * 1e-6,
-        wall_s=wall,
-        landed=v.landed_and_disarmed,
-        ignition_s=ign,
-    )
-
-
-@dataclass(frozen=True)
-class RunResult:
-    variant: str
-    seed: int
-    landed: bool
-    takeoff_s: float
-    first_detection_after_takeoff_s: float
-    first_detection_after_ignition_s: float
-    first_confirmed_after_takeoff_s: float
-    first_confirmed_after_ignition_s: float
-    detections: int
-    false_alarms: int
-    tracks: int
-    false_tracks: int
-    error: ErrorStats
-    """Detection position error vs the true cell, m."""
-    error_in_degraded: ErrorStats
-    """The same, for detections made with the vehicle inside the scenario's degraded areas
-    (the shipped areas, in both variants: same place, with or without the extra error)."""
-    error_outside_degraded: ErrorStats
-    est_eph_at_detection_mean_m: float
-    """The estimate's own eph at the detections (what the vehicle believes)."""
-    est_error_at_detection: ErrorStats
-    """|estimate - truth| horizontal at the detections (what it really was)."""
-    receiver_eph_at_detection_mean_m: float
-    residual: ErrorStats
-    """|(reported - true) - (estimate - truth)| at the detections, m."""
-    coverage_achieved: float
-    coverage_planned: float
-    sim_s: float
-    wall_s: float
-    log_dir: str | None = None
-    report: str | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        return _json_safe(asdict(self))
-
-
-def score_flight(
-    variant: str,
-    seed: int,
-    flight: Flight,
-    area: Polygon,
-    planned: float,
-    degraded: Sequence[Polygon],
-) -> RunResult:
-    """The run's figures from its flight (pure: no simulation)."""
-    g = join_detections(flight.records, flight.log, flight.est_eph_m)
-    inside = g.inside(degraded)
-    err = g.error_m
-    tk = takeoff_time_s(flight.log)
-    t_det = first_detection_s(flight.records)
-    t_conf = first_confirmed_fire_s(flight.records)
-    counts = track_counts(flight.records)
-    cov = achieved_coverage(flight.log, area)
-    return RunResult(
-        variant=variant,
-        seed=seed,
-        landed=flight.landed,
-        takeoff_s=tk,
-        first_detection_after_takeoff_s=t_det - tk,
-        first_detection_after_ignition_s=t_det - flight.ignition_s,
-        first_confirmed_after_takeoff_s=t_conf - tk,
-        first_confirmed_after_ignition_s=t_conf - flight.ignition_s,
-        detections=counts.detections,
-        false_alarms=counts.false_alarms,
-        tracks=counts.tracks,
-        false_tracks=counts.false_tracks,
-        error=error_stats(err),
-        error_in_degraded=error_stats(err[inside]),
-        error_outside_degraded=error_stats(err[~inside]),
-        est_eph_at_detection_mean_m=_mean(g.est_eph_m),
-        est_error_at_detection=error_stats(g.est_error_m),
-        receiver_eph_at_detection_mean_m=_mean(g.receiver_eph_m),
-        residual=error_stats(g.residual_m),
-        coverage_achieved=cov.fraction,
-        coverage_planned=planned,
-        sim_s=flight.sim_s,
-        wall_s=flight.wall_s,
-    )
-
-
-# ----------------------------------------------------------------------------- summaries
-
-
-def _json_safe(x: Any) -> Any:
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_json_safe(v) for v in x]
-    return x
-
-
-def _median(values: Sequence[float]) -> float:
-    v = [x for x in values if math.isfinite(x)]
-    return float(statistics.median(v)) if v else math.nan
-
-
-@dataclass(frozen=True)
-class VariantSummary:
-    variant: str
-    runs: int
-    landed: int
-    first_detection_after_takeoff_s: float
-    """Median over runs."""
-    first_detection_after_ignition_s: float
-    first_confirmed_after_takeoff_s: float
-    first_confirmed_after_ignition_s: float
-    detections_per_run: float
-    false_alarms_per_run: float
-    tracks_per_run: float
-    false_tracks_per_run: float
-    error: ErrorStats
-    """Pooled over every real detection of every run."""
-    error_run_means_m: tuple[float, ...]
-    est_eph_at_detection_m: float
-    """Mean over runs of the per-run mean."""
-    est_error_at_detection_m: float
-    receiver_eph_at_detection_m: float
-    residual: ErrorStats
-    """Pooled residual statistics."""
-    coverage_achieved: float
-    """Mean over runs."""
-    coverage_planned: float
-    sim_s: float
-    wall_s: float
-    """Mean over runs."""
-
-    def to_json(self) -> dict[str, Any]:
-        return _json_safe(asdict(self))
-
-
-def summarize_variant(
-    variant: str, runs: Sequence[RunResult], errors: FloatArray, residuals: FloatArray
-) -> VariantSummary:
-    """Medians of the times, means of the counts, pooled error statistics."""
-    k = max(len(runs), 1)
-
-    def med(name: str) -> float:
-        return _median([float(getattr(r, name)) for r in runs])
-
-    def mean(values: Sequence[float]) -> float:
-        v = [x for x in values if math.isfinite(x)]
-        return float(np.mean(v)) if v else math.nan
-
-    return VariantSummary(
-        variant=variant,
-        runs=len(runs),
-        landed=sum(1 for r in runs if r.landed),
-        first_detection_after_takeoff_s=med("first_detection_after_takeoff_s"),
-        first_detection_after_ignition_s=med("first_detection_after_ignition_s"),
-        first_confirmed_after_takeoff_s=med("first_confirmed_after_takeoff_s"),
-        first_confirmed_after_ignition_s=med("first_confirmed_after_ignition_s"),
-        detections_per_run=sum(r.detections for r in runs) / k,
-        false_alarms_per_run=sum(r.false_alarms for r in runs) / k,
-        tracks_per_run=sum(r.tracks for r in runs) / k,
-        false_tracks_per_run=sum(r.false_tracks for r in runs) / k,
-        error=error_stats(errors),
-        error_run_means_m=tuple(r.error.mean_m for r in runs),
-        est_eph_at_detection_m=mean([r.est_eph_at_detection_mean_m for r in runs]),
-        est_error_at_detection_m=mean([r.est_error_at_detection.mean_m for r in runs]),
-        receiver_eph_at_detection_m=mean([r.receiver_eph_at_detection_mean_m for r in runs]),
-        residual=error_stats(residuals),
-        coverage_achieved=mean([r.coverage_achieved for r in runs]),
-        coverage_planned=mean([r.coverage_planned for r in runs]),
-        sim_s=mean([r.sim_s for r in runs]),
-        wall_s=mean([r.wall_s for r in runs]),
-    )
-
-
-def format_table(summaries: Sequence[VariantSummary]) -> str:
-    """One column per variant, one row per figure."""
-
-    def f(x: float, spec: str = ".1f") -> str:
-        return "-" if not math.isfinite(x) else format(x, spec)
-
-    rows: list[tuple[str, Callable[[VariantSummary], str]]] = [
-        ("runs (landed)", lambda s: f"{s.runs} ({s.landed})"),
-        ("first detection after take-off, s", lambda s: f(s.first_detection_after_takeoff_s)),
-        ("first detection after ignition, s", lambda s: f(s.first_detection_after_ignition_s)),
-        ("first confirmed fire after take-off, s", lambda s: f(s.first_confirmed_after_takeoff_s)),
-        (
-            "first confirmed fire after ignition, s",
-            lambda s: f(s.first_confirmed_after_ignition_s),
-        ),
-        ("fire detections per run", lambda s: f(s.detections_per_run)),
-        ("confirmed fire tracks per run", lambda s: f(s.tracks_per_run)),
-        ("false-alarm detections per run", lambda s: f(s.false_alarms_per_run)),
-        ("false tracks per run", lambda s: f(s.false_tracks_per_run)),
-        ("detection error mean, m", lambda s: f(s.error.mean_m, ".2f")),
-        ("detection error median, m", lambda s: f(s.error.median_m, ".2f")),
-        ("detection error p95, m", lambda s: f(s.error.p95_m, ".2f")),
-        ("detection error max, m", lambda s: f(s.error.max_m, ".2f")),
-        (
-            "  per-run means, m",
-            lambda s: " ".join(f(x, ".2f") for x in s.error_run_means_m),
-        ),
-        ("estimate's eph at detection, m", lambda s: f(s.est_eph_at_detection_m, ".2f")),
-        ("|estimate - truth| at detection, m", lambda s: f(s.est_error_at_detection_m, ".2f")),
-        ("receiver eph at detection, m", lambda s: f(s.receiver_eph_at_detection_m, ".2f")),
-        ("geolocation residual mean, m", lambda s: f(s.residual.mean_m, ".2f")),
-        ("geolocation residual p95, m", lambda s: f(s.residual.p95_m, ".2f")),
-        ("coverage achieved, %", lambda s: f(100.0 * s.coverage_achieved)),
-        ("coverage planned, %", lambda s: f(100.0 * s.coverage_planned)),
-        ("sim time per run, s", lambda s: f(s.sim_s)),
-        ("wall time per run, s", lambda s: f(s.wall_s)),
-    ]
-    width = max(len(name) for name, _ in rows)
-    head = " " * width + "".join(f"  {s.variant:>14}" for s in summaries)
-    lines = [head]
-    for name, get in rows:
-        lines.append(name.ljust(width) + "".join(f"  {get(s):>14}" for s in summaries))
-    return "\n".join(lines)
-
-
-# ---------------------------------------------------------------------------------- runs
 
 
 @dataclass(frozen=True)
