@@ -14,6 +14,17 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from autopilot.commander.command_checks import (
+    INT32_MAX_F,
+    CommandDenied,
+    GroundHeight,
+    capped_speed,
+    check_above_ground,
+    check_frame,
+    flat_ground,
+    given_lat_lon,
+    target_down_m,
+)
 from autopilot.commander.px4_modes import FlightMode, mode_from_base_mode, mode_from_main_sub
 from autopilot.mavlink.events import CommandRequest
 from autopilot.msg.commander_events import (
@@ -54,10 +65,13 @@ CMD_COMPONENT_ARM_DISARM = 400
 PAYLOAD_COMMANDS = frozenset({203, 206, 530, 1000, 1001, 2000, 2001, 2500, 2501})
 
 FORCE_MAGIC = 21196  # ARM_DISARM param2: arm without checks / disarm in the air (kill)
-INT32_MAX_F = 2147483647.0  # COMMAND_INT x/y "use current position"
 
-RELATIVE_FRAMES = frozenset({3, 6, 10, 11})
 ORBIT_DEFAULT_RADIUS_M = 10.0
+ORBIT_MIN_RADIUS_M = 1.0  # PX4 FlightTaskOrbit's _radius_min
+SPEED_TYPES_HORIZONTAL = (0.0, 1.0)  # SPEED_TYPE_AIRSPEED, _GROUNDSPEED (climb/descent: no)
+GROUND_NOISE_M = 1.0
+"""How far the estimate may sit under the map's ground while landed: a target at the current
+altitude (z NaN) is refused only when deeper than this."""
 ORBIT_DEFAULT_SPEED_M_S = 1.0  # PX4 FlightTaskOrbit's default tangential speed
 
 Handler = Callable[[CommandRequest, Estimate, int], CommandOutcome]
@@ -78,6 +92,9 @@ class CommandHandler:
     def __init__(self, commander: Commander) -> None:
         self._c = commander
         self.payload_commands = 0
+        self.ground_height_m: GroundHeight = flat_ground
+        """The ground under a target (the navigation map's terrain; the composition root
+        attaches it), so a target under the ground is refused."""
         self._table: dict[int, Handler] = {
             CMD_COMPONENT_ARM_DISARM: self._cmd_arm_disarm,
             CMD_NAV_TAKEOFF: self._cmd_takeoff,
@@ -97,7 +114,10 @@ class CommandHandler:
     def handle(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         handler = self._table.get(req.command)
         if handler is not None:
-            return handler(req, est, now_us)
+            try:
+                return handler(req, est, now_us)
+            except CommandDenied as refused:
+                return reject(refused.text, DENIED)
         if req.command in PAYLOAD_COMMANDS:
             self.payload_commands += 1
             return CommandOutcome(ACCEPTED)
@@ -125,24 +145,29 @@ class CommandHandler:
         c._disarm("kill-switch" if forced and not c.landed else "external command")
         return CommandOutcome(ACCEPTED)
 
-    def _takeoff_target_z(self, req: CommandRequest) -> float:
+    def _takeoff_target_z(self, req: CommandRequest, est: Estimate) -> float:
+        """Param 7 in the frame's reference (NaN: MIS_TAKEOFF_ALT above home), checked."""
         c = self._c
-        alt = req.params[6]
-        if _finite(alt):
-            if req.is_int and req.frame in RELATIVE_FRAMES:
-                return c.home.ned_m[2] - alt
-            return c._origin.alt_m - alt
-        return c.home.ned_m[2] - c._params.get("MIS_TAKEOFF_ALT")
+        check_frame(req, "Takeoff")
+        given_lat_lon(req, "Takeoff")  # checked; the takeoff itself is vertical, as PX4's
+        n, e = est.pos_ned_m[0], est.pos_ned_m[1]
+        ground = self.ground_height_m
+        home_d = c.home.ned_m[2]
+        down = target_down_m(req, n, e, c._origin, home_d, ground, "Takeoff")
+        if down is None:
+            down = home_d - c._params.get("MIS_TAKEOFF_ALT")
+            check_above_ground(down, ground(n, e), "Takeoff")
+        return down
 
     def _cmd_takeoff(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         c = self._c
         tasks = c.tasks
         if not c.armed:
             return reject("Takeoff denied: vehicle not armed")
+        target_z = self._takeoff_target_z(req, est)
         reason = c._mode_refusal(FlightMode.TAKEOFF, est, now_us)
         if reason is not None:
             return reject(reason)
-        target_z = self._takeoff_target_z(req)
         yaw_deg = req.params[3]
         tasks.takeoff_yaw = math.radians(yaw_deg) if _finite(yaw_deg) else NAN
         if c.mode is FlightMode.TAKEOFF and abs(target_z - tasks.takeoff_z) < 1e-3:
@@ -186,38 +211,35 @@ class CommandHandler:
         return self._c._request_mode(mode, est, now_us)
 
     def _command_position(
-        self, req: CommandRequest, est: Estimate, *, honour_frame: bool = True
+        self, req: CommandRequest, est: Estimate, what: str, *, honour_frame: bool = True
     ) -> Vec3:
-        """Target of DO_REPOSITION / DO_ORBIT centre: x/y/z with "current" defaults.
+        """Target of DO_REPOSITION / DO_ORBIT centre: x/y/z with "current" defaults, checked
+        (raises :class:`CommandDenied` naming the field).
 
         ``honour_frame=False`` reads z as AMSL whatever the frame, as PX4 does for every
         COMMAND_INT: MAVSDK's ``do_orbit`` sends an AMSL altitude in the frame it leaves at
-        its default, GLOBAL_RELATIVE_ALT.
+        its default, GLOBAL_RELATIVE_ALT. The frame must still be a global one.
         """
-        origin = self._c._origin
-        x, y, z = req.params[4], req.params[5], req.params[6]
+        c = self._c
+        origin = c._origin
+        check_frame(req, what)
         here = est.pos_ned_m
-        if req.is_int:
-            use_current = (
-                not (_finite(x) and _finite(y))
-                or (x == 0 and y == 0)
-                or (x >= INT32_MAX_F or y >= INT32_MAX_F)
-            )
-            lat, lon = x * 1e-7, y * 1e-7
-        else:
-            use_current = not (_finite(x) and _finite(y))
-            lat, lon = x, y
-        if use_current:
+        lat_lon = given_lat_lon(req, what)
+        if lat_lon is None:
             n, e = here[0], here[1]
         else:
-            n, e, _ = origin.to_ned(lat, lon, origin.alt_m)
-        if not _finite(z):
+            n, e, _ = origin.to_ned(lat_lon[0], lat_lon[1], origin.alt_m)
+        ground = self.ground_height_m
+        d = target_down_m(
+            req, n, e, origin, c.home.ned_m[2], ground, what, honour_frame=honour_frame
+        )
+        if d is None:  # keep the current altitude; on the ground it is the ground
             d = here[2]
-        elif honour_frame and req.is_int and req.frame in RELATIVE_FRAMES:
-            d = self._c.home.ned_m[2] - z
-        else:
-            d = origin.alt_m - z
+            check_above_ground(d - GROUND_NOISE_M, ground(n, e), what)
         return (n, e, d)
+
+    def _max_speed_m_s(self) -> float:
+        return self._c._params.get("MPC_XY_VEL_MAX")
 
     def _cmd_reposition(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         c = self._c
@@ -226,17 +248,39 @@ class CommandHandler:
         reason = c._mode_refusal(FlightMode.LOITER, est, now_us)
         if reason is not None:
             return reject(reason)
-        target = self._command_position(req, est)
-        lat_ok = -90.0 <= c._origin.to_geodetic(*target)[0] <= 90.0
-        if not lat_ok:
-            return reject("Reposition denied: invalid position", DENIED)
+        target = self._command_position(req, est, "Reposition")
         speed = req.params[0]
-        c.tasks.goto_speed_m_s = speed if _finite(speed) and speed > 0.0 else NAN
+        if math.isinf(speed):
+            return reject(f"Reposition denied: speed {speed:g} invalid", DENIED)
+        # MAVLink: a speed below 0 (-1) is the default; PX4 caps at MPC_XY_VEL_MAX
+        speed = min(speed, self._max_speed_m_s()) if speed > 0.0 else NAN
+        c.tasks.goto_speed_m_s = speed
         yaw = req.params[3]
         if c.mode is not FlightMode.LOITER:
             c._switch(FlightMode.LOITER, est, now_us)
         c.tasks.start_goto(target, est, yaw if _finite(yaw) else NAN)
         return CommandOutcome(ACCEPTED)
+
+    def _orbit_radius_m(
+        self, radius: float, prev: OrbitTask | None, center: Vec3, est: Estimate
+    ) -> float:
+        """Param 1 (NaN or 0: the current orbit's, else the distance to the centre), refused
+        outside PX4's [1 m, MC_ORBIT_RAD_MAX] ("Orbit radius limit exceeded")."""
+        if math.isinf(radius):
+            raise CommandDenied(f"Orbit denied: radius {radius:g} invalid")
+        if math.isnan(radius) or radius == 0.0:
+            if prev is not None:
+                return prev.radius_m
+            here = est.pos_ned_m
+            dist = math.hypot(here[0] - center[0], here[1] - center[1])
+            radius = dist if dist >= ORBIT_MIN_RADIUS_M else ORBIT_DEFAULT_RADIUS_M
+        r_max = self._c._params.get("MC_ORBIT_RAD_MAX")
+        if not ORBIT_MIN_RADIUS_M <= abs(radius) <= r_max:
+            raise CommandDenied(
+                f"Orbit denied: radius {abs(radius):.7g} m not in {ORBIT_MIN_RADIUS_M:g}.."
+                f"{r_max:g} m"
+            )
+        return radius
 
     def _cmd_orbit(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         c = self._c
@@ -247,7 +291,7 @@ class CommandHandler:
         if reason is not None:
             return reject(reason)
         radius, speed, yaw_b = req.params[0], req.params[1], req.params[2]
-        center = self._command_position(req, est, honour_frame=False)
+        center = self._command_position(req, est, "Orbit", honour_frame=False)
         prev = tasks.orbit if c.mode is FlightMode.ORBIT else None
         x, y = req.params[4], req.params[5]
         keep_center = prev is not None and (
@@ -255,15 +299,13 @@ class CommandHandler:
         )
         if keep_center and prev is not None:
             center = (prev.center[0], prev.center[1], center[2])
-        if not _finite(radius) or radius == 0.0:
-            if prev is not None:
-                radius = prev.radius_m
-            else:
-                here = est.pos_ned_m
-                dist = math.hypot(here[0] - center[0], here[1] - center[1])
-                radius = dist if dist >= 1.0 else ORBIT_DEFAULT_RADIUS_M
-        if not _finite(speed) or speed == 0.0:
+        radius = self._orbit_radius_m(radius, prev, center, est)
+        if math.isinf(speed):
+            return reject(f"Orbit denied: speed {speed:g} invalid", DENIED)
+        if math.isnan(speed) or speed == 0.0:
             speed = prev.speed_m_s if prev is not None else ORBIT_DEFAULT_SPEED_M_S
+        else:  # PX4 caps |v| at MPC_XY_VEL_MAX (the task then keeps v^2 / r within limits)
+            speed = capped_speed(speed, self._max_speed_m_s())
         try:
             yaw_mode = OrbitYaw(int(yaw_b)) if _finite(yaw_b) else OrbitYaw.FRONT_TO_CENTER
         except ValueError:
@@ -295,38 +337,44 @@ class CommandHandler:
                 return reject("Set home denied: no global position")
             home.set(est.pos_ned_m, est.yaw_rad)
             return CommandOutcome(ACCEPTED)
-        x, y, z = req.params[4], req.params[5], req.params[6]
-        if not (_finite(x) and _finite(y) and _finite(z)):
+        check_frame(req, "Set home")
+        lat_lon = given_lat_lon(req, "Set home")
+        if lat_lon is None:
             return reject("Set home denied: position missing", DENIED)
-        lat, lon = (x * 1e-7, y * 1e-7) if req.is_int else (x, y)
-        if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-            return reject("Set home denied: invalid position", DENIED)
-        alt = z
-        if req.is_int and req.frame in RELATIVE_FRAMES:
-            alt = c.home_alt_m + z
+        origin = c._origin
+        n, e, _ = origin.to_ned(lat_lon[0], lat_lon[1], origin.alt_m)
+        d = target_down_m(req, n, e, origin, home.ned_m[2], self.ground_height_m, "Set home")
+        if d is None:
+            return reject("Set home denied: altitude missing", DENIED)
         yaw_deg = req.params[3]
         yaw = math.radians(yaw_deg) if _finite(yaw_deg) else home.yaw_rad
-        home.set(c._origin.to_ned(lat, lon, alt), yaw)
+        home.set((n, e, d), yaw)
         return CommandOutcome(ACCEPTED)
 
     def _cmd_change_speed(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         c = self._c
         tasks = c.tasks
-        speed = req.params[1]
-        if not _finite(speed) or speed == -1.0:
+        kind, speed = req.params[0], req.params[1]
+        if not math.isnan(kind) and kind not in SPEED_TYPES_HORIZONTAL:
+            return reject(f"Speed change denied: speed type {kind:g} unsupported", DENIED)
+        if math.isnan(speed) or speed == -1.0:
             return CommandOutcome(ACCEPTED)  # no change
+        text = ""
         if speed == -2.0:
             new = NAN
-        elif 0.0 < speed <= 50.0:
-            new = speed
+        elif 0.0 < speed < math.inf:
+            v_max = self._max_speed_m_s()
+            new = min(speed, v_max)
+            if new < speed:
+                text = f"Speed limited to {v_max:g} m/s (MPC_XY_VEL_MAX)"
         else:
-            return reject(f"Speed change denied: {speed:g} m/s", DENIED)
+            return reject(f"Speed change denied: speed {speed:g} m/s", DENIED)
         tasks.speed_override_m_s = new
         c.mission.speed_m_s = new
         if c.mode is FlightMode.LOITER and tasks.goto_targets:
             tasks.goto_speed_m_s = NAN
             tasks.start_goto(tasks.goto_targets[-1], est, tasks.yaw)
-        return CommandOutcome(ACCEPTED)
+        return CommandOutcome(ACCEPTED, text, SEV_INFO) if text else CommandOutcome(ACCEPTED)
 
     def _cmd_reboot(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         p1 = req.params[0]

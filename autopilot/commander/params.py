@@ -90,6 +90,9 @@ PARAMS: tuple[ParamDef, ...] = (
              "Loiter time at RTL_DESCEND_ALT before landing (-1: loiter, never land)"),
     ParamDef("RTL_MIN_DIST", 10.0, 0.5, 100.0, "m",
              "Closer to home than this, return at max(current, RTL_DESCEND_ALT)"),
+    # --- orbit (DO_ORBIT) ----------------------------------------------------------------
+    ParamDef("MC_ORBIT_RAD_MAX", 1000.0, 1.0, 10000.0, "m",
+             "Maximum radius of orbit: a DO_ORBIT outside 1 m..this is DENIED"),
     # --- stick mapping (POSCTL, ALTCTL, STABILIZED) -------------------------------------
     ParamDef("MPC_VEL_MANUAL", 10.0, 3.0, 20.0, "m/s",
              "Horizontal speed at full stick in Position mode"),

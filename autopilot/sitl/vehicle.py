@@ -236,6 +236,8 @@ class Vehicle:
             scenario, self.gnss_receiver.constellation, config.gnss.elevation_mask_deg
         )
         """The stack's a-priori map (obstacles, zones, degraded areas, almanac)."""
+        self.commander.commands.ground_height_m = self.nav_map.field.terrain_height_m
+        """Command targets under the map's ground are refused (commander/command_checks.py)."""
         self.mission_manager = MissionManager(config.home, self.params, self.nav_map.zones)
         """Upload checks, fence check and reroute: link -> manager -> commander."""
         self.geofence.set_zones(self.mission_manager.zones)

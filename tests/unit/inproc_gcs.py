@@ -60,6 +60,17 @@ class Gcs:
                 return int(m.result)
         raise AssertionError(f"no COMMAND_ACK for {command}")
 
+    def command_int(
+        self, command: int, frame: int, params: tuple[float, float, float, float],
+        x: int, y: int, z: float,
+    ) -> int:  # fmt: skip
+        """COMMAND_INT (x/y degE7 as on the wire); returns the COMMAND_ACK result."""
+        self.send(mav.MAVLink_command_int_message(1, 1, frame, command, 0, 0, *params, x, y, z))
+        for m in self.read():
+            if m.get_type() == "COMMAND_ACK" and m.command == command:
+                return int(m.result)
+        raise AssertionError(f"no COMMAND_ACK for {command}")
+
     def param_set(self, name: str, value: float) -> None:
         self.send(mav.MAVLink_param_set_message(1, 1, name.encode(), value, 9))
         self.read()
