@@ -299,6 +299,8 @@ class CommandHandler:
         )
         if keep_center and prev is not None:
             center = (prev.center[0], prev.center[1], center[2])
+        if prev is not None and math.isnan(req.params[6]):
+            center = (center[0], center[1], prev.z_m)  # NaN altitude: the orbit's, as PX4
         radius = self._orbit_radius_m(radius, prev, center, est)
         if math.isinf(speed):
             return reject(f"Orbit denied: speed {speed:g} invalid", DENIED)

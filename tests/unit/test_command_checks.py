@@ -155,3 +155,122 @@ def test_a_refused_command_names_the_field_and_leaves_the_vehicle_where_it_was(
     # the estimate's wander moves the true position by ~0.2 m in 3 s; a flown target (a
     # reposition at 3 m/s^2, a descent at 1.5 m/s) by metres
     assert math.dist(v.plant.pos_ned_m, pos) < 1.0
+
+
+# ---- accepted edge cases: NaN = keep, boundary values (commander on the kinematic double) ----
+
+try:
+    from tests.unit.test_commander_sim import Sim, command
+except ImportError:  # collected with tests/unit as the import root
+    from test_commander_sim import Sim, command  # type: ignore[no-redef]
+
+ACCEPTED = 0
+
+
+def _holding(alt_m: float = HOVER_M) -> Sim:
+    """The commander holding ``alt_m`` over home on the kinematic double."""
+    sim = Sim()
+    sim.params.set("MIS_TAKEOFF_ALT", alt_m)
+    assert sim.do(command(ARM, 1)) == ACCEPTED
+    assert sim.do(command(TAKEOFF)) == ACCEPTED
+    sim.run(60, until=lambda s: s.cmdr.mode is FlightMode.LOITER)
+    sim.run(2)
+    return sim
+
+
+def _target(sim: Sim) -> tuple[float, float, float]:
+    return sim.cmdr.tasks.goto_targets[-1]
+
+
+def test_nan_position_and_altitude_keep_the_current_ones() -> None:
+    sim = _holding()
+    here = sim.est.pos_ned_m
+    assert sim.do(command(REPOSITION, -1, 1, 0, NAN, NAN, NAN, NAN)) == ACCEPTED
+    assert _target(sim) == pytest.approx(here, abs=1e-9)
+    # COMMAND_INT: INT32_MAX x/y keep the position, z alone moves (relative frame: 15 m up)
+    req = command(REPOSITION, -1, 1, 0, NAN, 2147483647, 2147483647, 15.0, is_int=True, frame=6)
+    assert sim.do(req) == ACCEPTED
+    n, e, d = _target(sim)
+    assert (n, e) == pytest.approx(here[:2], abs=1e-9) and d == pytest.approx(-15.0, abs=1e-9)
+    assert math.isnan(sim.cmdr.tasks.goto_speed_m_s)  # p1 = -1: the default speed
+
+
+def test_boundary_coordinates_are_accepted() -> None:
+    sim = _holding()
+    o = sim.origin
+    for lat, lon in ((90.0, 180.0), (-90.0, -180.0)):
+        assert sim.do(command(REPOSITION, -1, 1, 0, NAN, lat, lon, UP_AMSL)) == ACCEPTED
+        assert _target(sim)[:2] == pytest.approx(o.to_ned(lat, lon, o.alt_m)[:2])
+    req = command(REPOSITION, -1, 1, 0, NAN, 900_000_000, -1_800_000_000, UP_AMSL,
+                  is_int=True, frame=5)  # fmt: skip
+    assert sim.do(req) == ACCEPTED
+    assert _target(sim)[:2] == pytest.approx(o.to_ned(90.0, -180.0, o.alt_m)[:2])
+
+
+def test_each_global_frame_reads_its_altitude_and_the_ground_itself_is_accepted() -> None:
+    sim = _holding()
+    o = sim.origin
+    sim.cmdr.commands.ground_height_m = lambda n_m, e_m: 30.0 if n_m > 50.0 else 0.0
+    lat, lon, _ = o.to_geodetic(100.0, 0.0, 0.0)  # over a 30 m ridge
+    x, y = lat * 1e7, lon * 1e7
+    cases = [  # frame, z, expected NED down
+        (0, o.alt_m + 40.0, -40.0), (5, o.alt_m + 30.0, -30.0),  # AMSL; on the ridge's top
+        (3, 45.0, -45.0), (6, 35.0, -35.0),  # above home (home is at the origin)
+        (10, 5.0, -35.0), (11, 0.0, -30.0),  # above the ground under the target
+    ]  # fmt: skip
+    for frame, z, down in cases:
+        req = command(REPOSITION, -1, 1, 0, NAN, x, y, z, is_int=True, frame=frame)
+        assert sim.do(req) == ACCEPTED, (frame, sim.texts[-1:])
+        assert _target(sim) == pytest.approx((100.0, 0.0, down), abs=0.01)
+    # 20 m above home is 10 m into the ridge
+    req = command(REPOSITION, -1, 1, 0, NAN, x, y, 20.0, is_int=True, frame=6)
+    assert sim.do(req) == MAV_RESULT_DENIED
+    assert sim.texts[-1] == "Reposition denied: altitude 10.0 m below ground"
+    assert _target(sim) == pytest.approx((100.0, 0.0, -30.0), abs=0.01)  # the last accepted
+
+
+def test_orbit_radius_boundaries_and_speed_cap() -> None:
+    sim = _holding()
+    lat, lon, alt = sim.origin.to_geodetic(20.0, 0.0, -HOVER_M)
+    v_max = sim.params.get("MPC_XY_VEL_MAX")
+    assert sim.do(command(ORBIT, 1.0, 1.0, 0, NAN, lat, lon, alt)) == ACCEPTED
+    assert sim.cmdr.tasks.orbit is not None and sim.cmdr.tasks.orbit.radius_m == 1.0
+    r_max = sim.params.get("MC_ORBIT_RAD_MAX")
+    assert sim.do(command(ORBIT, -r_max, 1e30, 0, NAN, lat, lon, alt)) == ACCEPTED
+    orbit = sim.cmdr.tasks.orbit
+    assert orbit is not None and orbit.radius_m == r_max
+    assert orbit.speed_m_s == pytest.approx(v_max)  # 1e30 m/s capped at MPC_XY_VEL_MAX
+    assert sim.do(command(ORBIT, NAN, NAN, 0, NAN, NAN, NAN, NAN)) == ACCEPTED  # all kept
+    kept = sim.cmdr.tasks.orbit
+    assert kept is orbit and kept.radius_m == r_max  # a resend: the same orbit flies on
+    sim.params.set("MC_ORBIT_RAD_MAX", 50.0)
+    assert sim.do(command(ORBIT, 60.0, 2.0, 0, NAN, lat, lon, alt)) == MAV_RESULT_DENIED
+    assert sim.texts[-1] == "Orbit denied: radius 60 m not in 1..50 m"
+    assert sim.cmdr.tasks.orbit is kept
+
+
+def test_speeds_above_the_maximum_are_capped_and_nan_changes_nothing() -> None:
+    sim = _holding()
+    v_max = sim.params.get("MPC_XY_VEL_MAX")
+    lat, lon, alt = sim.origin.to_geodetic(30.0, 0.0, -HOVER_M)
+    assert sim.do(command(REPOSITION, 1e30, 1, 0, NAN, lat, lon, alt)) == ACCEPTED
+    assert sim.cmdr.tasks.goto_speed_m_s == v_max
+    assert sim.do(command(CHANGE_SPEED, 1, 4.0, -1)) == ACCEPTED
+    assert sim.cmdr.mission.speed_m_s == 4.0
+    assert sim.do(command(CHANGE_SPEED, NAN, NAN, NAN)) == ACCEPTED  # no change
+    assert sim.cmdr.mission.speed_m_s == 4.0
+    out = sim.cmdr.handle_command(command(CHANGE_SPEED, 0, 1e30, -1), sim.est, sim.now_us)
+    assert out.result == ACCEPTED
+    assert out.text == f"Speed limited to {v_max:g} m/s (MPC_XY_VEL_MAX)"
+    assert sim.cmdr.mission.speed_m_s == v_max
+
+
+def test_home_on_the_ground_is_accepted_and_a_relative_zero_keeps_its_altitude() -> None:
+    sim = _holding()
+    o = sim.origin
+    lat, lon, _ = o.to_geodetic(-30.0, 40.0, 0.0)
+    assert sim.do(command(SET_HOME, 0, 0, 0, NAN, lat, lon, o.alt_m)) == ACCEPTED
+    assert sim.cmdr.home_ned_m == pytest.approx((-30.0, 40.0, 0.0), abs=0.01)
+    req = command(SET_HOME, 0, 0, 0, NAN, lat * 1e7, lon * 1e7, 0.0, is_int=True, frame=6)
+    assert sim.do(req) == ACCEPTED
+    assert sim.cmdr.home_alt_m == pytest.approx(o.alt_m, abs=1e-6)
