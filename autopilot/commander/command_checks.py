@@ -101,13 +101,15 @@ def target_down_m(
     what: str,
     *,
     honour_frame: bool = True,
+    refuse_underground: bool = True,
 ) -> float | None:
     """The NED down of the target altitude in param 7, or None when it is NaN (keep).
 
     COMMAND_LONG and the AMSL frames read z above mean sea level, the relative frames above
     home, the terrain frames above the map's ground at the target. ``honour_frame=False``
     reads z as AMSL whatever the frame (PX4's orbit). Refused: an infinity, a target more
-    than ALT_MAX_ABOVE_HOME_M above home's ground, a target under the ground.
+    than ALT_MAX_ABOVE_HOME_M above home's ground, a target under the ground (unless
+    ``refuse_underground`` is False: PX4's takeoff raises a low altitude instead).
     """
     z = req.params[6]
     if math.isnan(z):
@@ -124,7 +126,8 @@ def target_down_m(
         down = origin.alt_m - z
     if -down > ALT_MAX_ABOVE_HOME_M:
         raise CommandDenied(f"{what} denied: altitude {_fmt(z)} m too high")
-    check_above_ground(down, ground_up_m, what)
+    if refuse_underground:
+        check_above_ground(down, ground_up_m, what)
     return down
 
 

@@ -145,39 +145,53 @@ class CommandHandler:
         c._disarm("kill-switch" if forced and not c.landed else "external command")
         return CommandOutcome(ACCEPTED)
 
-    def _takeoff_target_z(self, req: CommandRequest, est: Estimate) -> float:
-        """Param 7 in the frame's reference (NaN: MIS_TAKEOFF_ALT above home), checked."""
+    def _takeoff_target_z(self, req: CommandRequest, est: Estimate) -> tuple[float, str]:
+        """Param 7 in the frame's reference, checked, and the STATUSTEXT to send with it.
+
+        As PX4's takeoff: NaN is MIS_TAKEOFF_ALT above home, and an altitude below that
+        (a DroneKit ``simple_takeoff(10)`` sends 10 m AMSL) is raised to it with "Using
+        minimum takeoff altitude", so a takeoff target is never under the ground; an
+        infinite, absurd or out-of-frame one is refused.
+        """
         c = self._c
         check_frame(req, "Takeoff")
         given_lat_lon(req, "Takeoff")  # checked; the takeoff itself is vertical, as PX4's
         n, e = est.pos_ned_m[0], est.pos_ned_m[1]
-        ground = self.ground_height_m
+        ground_up_m = self.ground_height_m(n, e)
         home_d = c.home.ned_m[2]
-        down = target_down_m(req, n, e, c._origin, home_d, ground, "Takeoff")
+        clearance_m = c._params.get("MIS_TAKEOFF_ALT")
+        lowest = min(home_d, -ground_up_m) - clearance_m  # over home and the ground here
+        down = target_down_m(
+            req, n, e, c._origin, home_d, self.ground_height_m, "Takeoff",
+            refuse_underground=False,
+        )  # fmt: skip
         if down is None:
-            down = home_d - c._params.get("MIS_TAKEOFF_ALT")
-            check_above_ground(down, ground(n, e), "Takeoff")
-        return down
+            return home_d - clearance_m, ""
+        if down > lowest:
+            note = f"Using minimum takeoff altitude: {clearance_m:.2f} m"
+            return lowest, note if down > lowest + 0.1 else ""
+        return down, ""
 
     def _cmd_takeoff(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         c = self._c
         tasks = c.tasks
         if not c.armed:
             return reject("Takeoff denied: vehicle not armed")
-        target_z = self._takeoff_target_z(req, est)
+        target_z, note = self._takeoff_target_z(req, est)
         reason = c._mode_refusal(FlightMode.TAKEOFF, est, now_us)
         if reason is not None:
             return reject(reason)
+        done = CommandOutcome(ACCEPTED, note, SEV_CRITICAL) if note else CommandOutcome(ACCEPTED)
         yaw_deg = req.params[3]
         tasks.takeoff_yaw = math.radians(yaw_deg) if _finite(yaw_deg) else NAN
         if c.mode is FlightMode.TAKEOFF and abs(target_z - tasks.takeoff_z) < 1e-3:
-            return CommandOutcome(ACCEPTED)  # a resend: keep climbing
+            return done  # a resend: keep climbing
         tasks.takeoff_z = target_z
         if c.mode is FlightMode.TAKEOFF:
             tasks.start_takeoff(est)
         else:
             c._switch(FlightMode.TAKEOFF, est, now_us)
-        return CommandOutcome(ACCEPTED)
+        return done
 
     def _cmd_land(self, req: CommandRequest, est: Estimate, now_us: int) -> CommandOutcome:
         if not self._c.armed:

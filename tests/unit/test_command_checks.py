@@ -83,9 +83,8 @@ ROWS = [
     Row("orbit-alt-underground", ORBIT, (10.0, 2.0, 0, NAN, LAT, LON, GROUND_AMSL_M - 1.0),
         "altitude"),
     Row("orbit-int-frame-99", ORBIT, (10.0, 2.0, 0, NAN), "frame", 99, (X, Y, UP_AMSL)),
-    # NAV_TAKEOFF (accepted in the air in Hold): p5/6 lat/lon, p7 altitude AMSL
-    Row("takeoff-alt-underground", TAKEOFF, (0, 0, 0, NAN, NAN, NAN, GROUND_AMSL_M - 3.0),
-        "altitude"),
+    # NAV_TAKEOFF (accepted in the air in Hold): p5/6 lat/lon, p7 altitude AMSL (one below
+    # home is raised to MIS_TAKEOFF_ALT, as PX4: test below)
     Row("takeoff-alt-1e30", TAKEOFF, (0, 0, 0, NAN, NAN, NAN, 1e30), "altitude"),
     Row("takeoff-lat-95", TAKEOFF, (0, 0, 0, NAN, 95.0, LON, UP_AMSL), "latitude"),
     Row("takeoff-int-frame-99", TAKEOFF, (0, 0, 0, NAN), "frame", 99, (X, Y, UP_AMSL)),
@@ -274,3 +273,21 @@ def test_home_on_the_ground_is_accepted_and_a_relative_zero_keeps_its_altitude()
     req = command(SET_HOME, 0, 0, 0, NAN, lat * 1e7, lon * 1e7, 0.0, is_int=True, frame=6)
     assert sim.do(req) == ACCEPTED
     assert sim.cmdr.home_alt_m == pytest.approx(o.alt_m, abs=1e-6)
+
+
+def test_a_takeoff_below_the_minimum_is_raised_to_it_as_px4() -> None:
+    # DroneKit's simple_takeoff(10) sends p7 = 10, which PX4 reads as 10 m AMSL
+    sim = Sim()
+    sim.params.set("MIS_TAKEOFF_ALT", 4.0)
+    assert sim.do(command(ARM, 1)) == ACCEPTED
+    assert sim.do(command(TAKEOFF, 0, 0, 0, NAN, NAN, NAN, 10.0)) == ACCEPTED
+    assert sim.texts[-1] == "Using minimum takeoff altitude: 4.00 m"
+    assert sim.cmdr.tasks.takeoff_z == pytest.approx(-4.0)
+    sim.run(30, until=lambda s: s.cmdr.mode is FlightMode.LOITER)
+    assert sim.alt_m == pytest.approx(4.0, abs=0.2)
+    # at the minimum exactly: no complaint; above it: flown as given
+    said = len(sim.texts)
+    assert sim.do(command(TAKEOFF, 0, 0, 0, NAN, NAN, NAN, sim.origin.alt_m + 4.0)) == ACCEPTED
+    assert sim.texts[said:] == []
+    assert sim.do(command(TAKEOFF, 0, 0, 0, NAN, NAN, NAN, sim.origin.alt_m + 7.0)) == ACCEPTED
+    assert sim.cmdr.tasks.takeoff_z == pytest.approx(-7.0)
