@@ -1,11 +1,13 @@
 """COMMAND_LONG / COMMAND_INT: one handler per MAV_CMD, answered as PX4's commander does.
 
 A mode change that cannot happen now is TEMPORARILY_REJECTED with a STATUSTEXT saying
-why, arming refusals likewise; parameters that make no sense are DENIED; unknown commands
-are UNSUPPORTED. Duplicates (MAVSDK resends) are idempotent: re-requesting the active
-mode, takeoff altitude or orbit does not restart it. The handlers turn a command into the
-commander's operations (arm, switch mode, set home) and the mode tasks' targets; the
-dispatch table and the payload-command counter are this module's own state.
+why, arming refusals likewise; parameters that make no sense are DENIED (target ranges,
+frames and the ground in command_checks.py, with a STATUSTEXT naming the field, before any
+state changes); unknown commands are UNSUPPORTED. Duplicates (MAVSDK resends) are
+idempotent: re-requesting the active mode, takeoff altitude or orbit does not restart it.
+The handlers turn a command into the commander's operations (arm, switch mode, set home)
+and the mode tasks' targets; the dispatch table and the payload-command counter are this
+module's own state.
 """
 
 from __future__ import annotations
@@ -68,11 +70,11 @@ FORCE_MAGIC = 21196  # ARM_DISARM param2: arm without checks / disarm in the air
 
 ORBIT_DEFAULT_RADIUS_M = 10.0
 ORBIT_MIN_RADIUS_M = 1.0  # PX4 FlightTaskOrbit's _radius_min
+ORBIT_DEFAULT_SPEED_M_S = 1.0  # PX4 FlightTaskOrbit's default tangential speed
 SPEED_TYPES_HORIZONTAL = (0.0, 1.0)  # SPEED_TYPE_AIRSPEED, _GROUNDSPEED (climb/descent: no)
 GROUND_NOISE_M = 1.0
 """How far the estimate may sit under the map's ground while landed: a target at the current
 altitude (z NaN) is refused only when deeper than this."""
-ORBIT_DEFAULT_SPEED_M_S = 1.0  # PX4 FlightTaskOrbit's default tangential speed
 
 Handler = Callable[[CommandRequest, Estimate, int], CommandOutcome]
 
