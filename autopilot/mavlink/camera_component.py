@@ -100,12 +100,18 @@ def camera_quat_wxyz(yaw_rad: float, pitch_rad: float) -> tuple[float, float, fl
 
 
 def fire_file_url(rep: FireReported) -> str:
-    """``hexsitl://fire/<id>?conf=..&temp_k=..&new=0|1&n=..&t_s=..`` (docs/fire_reporting.md)."""
+    """``hexsitl://fire/<id>?conf=..&temp_k=..&new=0|1&n=..&t_s=..&unc_m=..[&merged=a,b]``
+    (docs/fire_reporting.md): ``merged`` lists ids that are now this fire."""
     t = rep.track
-    return (
+    url = (
         f"hexsitl://fire/{t.track_id}?conf={t.max_confidence:.2f}&temp_k={t.max_temperature_k:.1f}"
         f"&new={int(rep.new)}&n={t.count}&t_s={rep.time_us / 1e6:.1f}"
     )
+    if math.isfinite(rep.uncertainty_m):
+        url += f"&unc_m={rep.uncertainty_m:.1f}"
+    if rep.merged:
+        url += "&merged=" + ",".join(str(i) for i in rep.merged)
+    return url
 
 
 def photo_file_url(rep: PhotoTaken) -> str:

@@ -12,7 +12,8 @@ height error); see docs/thermal_camera.md.
 
 :class:`DetectionTracker` links detections of the same fire (single linkage: within a
 radius of an earlier detection of the track) into tracks, emits a :class:`NewFireEvent`
-when a track is confirmed, and keeps one :class:`DetectionRecord` per detection for
+when a track is confirmed and a :class:`FireMergedEvent` when announced tracks turn out to
+be one fire, and keeps one :class:`DetectionRecord` per detection for
 detections.csv (:func:`save_detections_csv`). The stack never sees truth: a record is keyed
 by its frame time and hot-spot index, which the simulator's detections_truth.csv shares, and
 scoring joins the two afterwards (autopilot/tools/detection_truth.py).
@@ -37,6 +38,7 @@ __all__ = [
     "CSV_COLUMNS",
     "DetectionRecord",
     "DetectionTracker",
+    "FireMergedEvent",
     "FireTrack",
     "NewFireEvent",
     "estimated_camera_pose",
@@ -106,14 +108,28 @@ class FireTrack:
     recent_n_m: float = math.nan
     """Mean of the detections of the last ``recent_window_s`` (the reported position)."""
     recent_e_m: float = math.nan
+    recent_spread_m: float = math.nan
+    """RMS distance of the recent detections from their mean: how large the part of the
+    fire behind the reported position is (with the vehicle's eph, the report's
+    uncertainty)."""
 
 
 @dataclass(frozen=True, slots=True)
 class NewFireEvent:
-    """A track just reached the confirmation count: report it to the ground station."""
+    """A track was just confirmed: report it to the ground station."""
 
     time_s: float
     track: FireTrack
+
+
+@dataclass(frozen=True, slots=True)
+class FireMergedEvent:
+    """Announced tracks turned out to be one fire: ``merged_ids`` now belong to ``track``
+    (the survivor, which keeps its id); the ground station must drop their rows."""
+
+    time_s: float
+    track: FireTrack
+    merged_ids: tuple[int, ...]
 
 
 class _Track:
@@ -122,6 +138,7 @@ class _Track:
         "count",
         "e_sum",
         "first_s",
+        "frame_times",
         "id",
         "last_e",
         "last_n",
@@ -150,6 +167,8 @@ class _Track:
         self.rows: list[int] = []
         """Indices of its detections in ``DetectionTracker.records``."""
         self.merged_into: _Track | None = None
+        self.frame_times: set[float] | None = {t_s}
+        """Distinct frame times of its detections until it is confirmed (then None)."""
 
     def mean(self) -> PointNE:
         return self.n_sum / self.count, self.e_sum / self.count
@@ -182,6 +201,11 @@ class _Track:
         self.recent_n = math.fsum(d[1] for d in self.recent)
         self.recent_e = math.fsum(d[2] for d in self.recent)
         self.rows.extend(other.rows)
+        if self.frame_times is not None:
+            if other.frame_times is None:
+                self.frame_times = None
+            else:
+                self.frame_times |= other.frame_times
         other.merged_into = self
         other.rows = []
 
@@ -205,8 +229,11 @@ class DetectionTracker:
     of detections, not on the number of tracks or of detections so far.
 
     A track is confirmed (and a :class:`NewFireEvent` emitted, once per track) when it
-    holds ``confirm_count`` detections: 2 by default, so that an isolated false alarm is
-    not reported as a fire. A track's reported position (``lat_deg``/``lon_deg``) is the
+    holds ``confirm_count`` detections from at least ``confirm_frames`` distinct frames:
+    a false alarm is a random hot pixel of one frame, a fire persists from frame to frame
+    (the payload asks for 3 frames: docs/fire_reporting.md). When one detection links
+    confirmed tracks, the oldest keeps its id and a :class:`FireMergedEvent` names the
+    others, so the ground station hears one fire. A track's reported position (``lat_deg``/``lon_deg``) is the
     mean of its detections of the last ``recent_window_s`` before its latest one: where
     the camera sees the fire now, not the centroid of everything that ever burned (kept
     as ``n_m``/``e_m``).
@@ -218,14 +245,22 @@ class DetectionTracker:
         merge_radius_m: float = 15.0,
         confirm_count: int = 2,
         recent_window_s: float = 10.0,
+        confirm_frames: int = 1,
     ) -> None:
-        if not (merge_radius_m > 0.0 and confirm_count >= 1 and recent_window_s >= 0.0):
+        if not (
+            merge_radius_m > 0.0
+            and confirm_count >= 1
+            and recent_window_s >= 0.0
+            and confirm_frames >= 1
+        ):
             raise ValueError(
-                "merge_radius_m must be > 0, confirm_count >= 1 and recent_window_s >= 0"
+                "merge_radius_m must be > 0, confirm_count >= 1, confirm_frames >= 1 and "
+                "recent_window_s >= 0"
             )
         self.origin = origin
         self.merge_radius_m = merge_radius_m
         self.confirm_count = confirm_count
+        self.confirm_frames = confirm_frames
         self.recent_window_s = recent_window_s
         self.records: list[DetectionRecord] = []
         """One per detection; ``track_id`` is rewritten to the surviving id on a merge."""
@@ -233,6 +268,13 @@ class DetectionTracker:
         """Detections whose ray missed the ground under the estimated pose."""
         self.merges = 0
         """Tracks merged away into an older one."""
+        self.announced: list[tuple[float, int]] = []
+        """(time s, id) of every :class:`NewFireEvent` :meth:`process_frame` returned: the
+        "Fire N" the ground station heard (ids merged away later included)."""
+        self.merge_log: list[tuple[float, int, tuple[int, ...]]] = []
+        """(time s, survivor id, merged ids) of every :class:`FireMergedEvent` returned."""
+        self._merged_now: list[tuple[_Track, list[int]]] = []
+        """Merges of confirmed tracks since the last frame: (survivor, merged ids)."""
         self._tracks: dict[int, _Track] = {}
         """Live tracks by id, in creation order."""
         self._next_id = 1
@@ -246,16 +288,19 @@ class DetectionTracker:
         est: Estimate,
         camera: CameraInfo,
         ground_up_m: float,
-    ) -> list[NewFireEvent]:
+    ) -> list[NewFireEvent | FireMergedEvent]:
         """Geolocate every hot spot of a frame with the estimate and the gimbal angles the
         frame carries, and track it.
 
         ``ground_up_m`` is the ground height the vehicle assumes under the scene (its
-        terrain map at its estimated position, or 0 over flat land). Events of tracks
-        merged away later in the same frame are dropped.
+        terrain map at its estimated position, or 0 over flat land). New-fire events of
+        tracks merged away later in the same frame are dropped (the ground station never
+        hears those ids); merges of tracks announced in earlier frames come after the
+        new-fire events, one per survivor, with the survivor as it is at the frame's end.
         """
         pose = estimated_camera_pose(est, frame.gimbal)
         events: list[NewFireEvent] = []
+        self._merged_now = []
         t_s = frame.time_us * 1e-6
         for i, spot in enumerate(frame.hot_spots):
             g = geolocate(spot.u_px, spot.v_px, camera, pose, ground_up_m)
@@ -265,7 +310,22 @@ class DetectionTracker:
             ev = self.add(t_s, i, spot, g[0], g[1], ground_up_m)
             if ev is not None:
                 events.append(ev)
-        return [ev for ev in events if ev.track.track_id in self._tracks]
+        out: list[NewFireEvent | FireMergedEvent] = []
+        for ev in events:
+            if ev.track.track_id in self._tracks:
+                out.append(ev)
+                self.announced.append((t_s, ev.track.track_id))
+        heard = {i for _, i in self.announced}
+        merged: dict[_Track, list[int]] = {}
+        for keep, ids in self._merged_now:
+            merged.setdefault(_root(keep), []).extend(i for i in ids if i in heard)
+        self._merged_now = []
+        for keep, ids in merged.items():
+            if ids:
+                ev2 = FireMergedEvent(t_s, self._snapshot(keep, ground_up_m), tuple(sorted(ids)))
+                out.append(ev2)
+                self.merge_log.append((t_s, keep.id, ev2.merged_ids))
+        return out
 
     def _linked(self, n_m: float, e_m: float, key: tuple[int, int]) -> list[_Track]:
         """Live tracks with a detection within the merge radius of (n, e)."""
@@ -301,6 +361,9 @@ class DetectionTracker:
         the maxima. Merged-away ids disappear from :attr:`tracks` and from the records."""
         confirmed = [t for t in linked if t.confirmed]
         keep = min(confirmed or linked, key=lambda t: t.id)
+        gone = [t.id for t in confirmed if t is not keep]
+        if gone:
+            self._merged_now.append((keep, gone))
         for tr in sorted(linked, key=lambda t: t.id):
             if tr is keep:
                 continue
@@ -341,6 +404,8 @@ class DetectionTracker:
             tr.recent_n += n_m
             tr.recent_e += e_m
             tr.trim(self.recent_window_s)
+            if tr.frame_times is not None:
+                tr.frame_times.add(time_s)
         cell = self._cells.setdefault(key, {})
         cell.setdefault(tr, []).append((n_m, e_m))
         tr.rows.append(len(self.records))
@@ -359,8 +424,14 @@ class DetectionTracker:
                 tr.id,
             )
         )
-        if not tr.confirmed and tr.count >= self.confirm_count:
+        if (
+            not tr.confirmed
+            and tr.count >= self.confirm_count
+            and tr.frame_times is not None
+            and len(tr.frame_times) >= self.confirm_frames
+        ):
             tr.confirmed = True
+            tr.frame_times = None
             return NewFireEvent(time_s, self._snapshot(tr, ground_up_m))
         return None
 
@@ -368,6 +439,7 @@ class DetectionTracker:
     def _snapshot(self, tr: _Track, ground_up_m: float = 0.0) -> FireTrack:
         n, e = tr.mean()
         rn, re = tr.recent_mean()
+        spread2 = math.fsum((d[1] - rn) ** 2 + (d[2] - re) ** 2 for d in tr.recent)
         lat, lon, alt = self.origin.to_geodetic(rn, re, -ground_up_m)
         return FireTrack(
             tr.id,
@@ -386,6 +458,7 @@ class DetectionTracker:
             tr.confirmed,
             rn,
             re,
+            math.sqrt(spread2 / len(tr.recent)),
         )
 
     @property

@@ -21,7 +21,12 @@ from dataclasses import dataclass
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.camera import CameraFrame, CameraInfo, GimbalAttitude
 from autopilot.msg.estimate import Estimate
-from autopilot.payload.fire_detection import DetectionRecord, DetectionTracker, FireTrack
+from autopilot.payload.fire_detection import (
+    DetectionRecord,
+    DetectionTracker,
+    FireMergedEvent,
+    FireTrack,
+)
 from autopilot.payload.gimbal_control import GimbalController
 
 Vec3 = tuple[float, float, float]
@@ -52,16 +57,27 @@ MIN_DETECTION_HEIGHT_M = 10.0
 """Frames are evaluated from this height above ground (the vehicle's own estimate): lower,
 the footprint is a few metres wide and the camera sees mostly the take-off pad, where
 repeated false alarms in the same few pixels would confirm a fire at home."""
+CONFIRM_FRAMES = 3
+"""A track is reported once its detections come from this many detector frames (1.5 s at
+2 Hz): a fire persists, a false alarm (a random hot pixel) rarely recurs within the merge
+radius. With 2 frames the same fire's far edge could be announced as a second fire half a
+second before the next frame showed it to be one (docs/fire_reporting.md)."""
 
 
 @dataclass(frozen=True, slots=True)
 class FireReported:
-    """A detection frame that confirmed a new fire track (or updated one)."""
+    """A detection frame that confirmed a new fire track, moved one, or merged tracks into
+    it (``merged``: the ids that are now this track)."""
 
     time_us: int
     track: FireTrack
     new: bool
-    record: DetectionRecord
+    record: DetectionRecord | None
+    """The detection that triggered the report (None for a merge)."""
+    uncertainty_m: float = math.nan
+    """hypot(the vehicle's eph, the track's recent spread): how far off the reported
+    position may be; an update goes out once the position moves by more."""
+    merged: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,9 +119,10 @@ class FirePayload:
         self.terrain = terrain
         """The a-priori terrain map handed at start, read at the *estimated* position."""
         self.gimbal = GimbalController()
-        self.tracker = DetectionTracker(origin)
+        self.tracker = DetectionTracker(origin, confirm_frames=CONFIRM_FRAMES)
         self.report_every_s = report_every_s
-        """A confirmed track is reported again at most this often while it is seen."""
+        """A confirmed track is reported again at most this often, and only once its
+        position moved by more than its uncertainty since the last report."""
         self.frames = 0
         self.photos = 0
         self.video_recording = False
@@ -113,6 +130,7 @@ class FirePayload:
         self._next_aim_us = 0
         self._next_gimbal_us = 0
         self._last_report_s: dict[int, float] = {}
+        self._last_report_ne: dict[int, tuple[float, float]] = {}
         self._photo_interval_s = 0.0
         self._photo_distance_m = 0.0
         self._photos_left = 0  # photos still to take; -1: until stopped; 0: not capturing
@@ -239,18 +257,35 @@ class FirePayload:
         ground_up_m = self._ground_up_m(est)
         n_before = len(self.tracker.records)
         events = self.tracker.process_frame(frame, est, self.camera, ground_up_m)
-        new_ids = {ev.track.track_id for ev in events}
+        new_ids = {ev.track.track_id for ev in events if not isinstance(ev, FireMergedEvent)}
         tracks = {t.track_id: t for t in self.tracker.tracks}
         for rec in self.tracker.records[n_before:]:
             tr = tracks.get(rec.track_id)
             if tr is None or not tr.confirmed:
                 continue
-            new = rec.track_id in new_ids
-            last = self._last_report_s.get(rec.track_id, -math.inf)
-            if new or t_s - last >= self.report_every_s:
-                self._last_report_s[rec.track_id] = t_s
-                new_ids.discard(rec.track_id)
-                self._out.append(FireReported(now_us, tr, new, rec))
+            tid = rec.track_id
+            unc = math.hypot(est.eph_m, tr.recent_spread_m)
+            new = tid in new_ids
+            if not new:
+                if t_s - self._last_report_s.get(tid, -math.inf) < self.report_every_s:
+                    continue
+                ln, le = self._last_report_ne.get(tid, (math.nan, math.nan))
+                if not math.hypot(tr.recent_n_m - ln, tr.recent_e_m - le) > unc:
+                    continue
+            self._last_report_s[tid] = t_s
+            self._last_report_ne[tid] = (tr.recent_n_m, tr.recent_e_m)
+            new_ids.discard(tid)
+            self._out.append(FireReported(now_us, tr, new, rec, unc))
+        for ev in events:
+            if isinstance(ev, FireMergedEvent):
+                tr = ev.track
+                unc = math.hypot(est.eph_m, tr.recent_spread_m)
+                for gone in ev.merged_ids:
+                    self._last_report_s.pop(gone, None)
+                    self._last_report_ne.pop(gone, None)
+                self._last_report_s[tr.track_id] = t_s
+                self._last_report_ne[tr.track_id] = (tr.recent_n_m, tr.recent_e_m)
+                self._out.append(FireReported(now_us, tr, False, None, unc, ev.merged_ids))
 
     def _photo_due(self, now_us: int, est: Estimate) -> None:
         if self._photos_left == 0:

@@ -595,7 +595,8 @@ class Vehicle:
 
     def _flush_payload(self) -> None:
         """Payload reports -> CAMERA_IMAGE_CAPTURED from the camera component (and a
-        STATUSTEXT for each new fire); the camera's heartbeat when due."""
+        STATUSTEXT for each new fire and each merge of fires); the camera's heartbeat when
+        due."""
         now = self.now_us
         for rep in self.payload.drain():
             if isinstance(rep, FireReported) and rep.new:
@@ -604,6 +605,12 @@ class Vehicle:
                     SEV_WARNING,
                     f"Fire {t.track_id} at {t.lat_deg:.6f}, {t.lon_deg:.6f} "
                     f"({t.max_confidence:.0%})",
+                )
+            elif isinstance(rep, FireReported) and rep.merged:
+                t = rep.track
+                gone = ",".join(str(i) for i in rep.merged)
+                self.broadcast_statustext(
+                    SEV_WARNING, f"Fire {gone} is Fire {t.track_id} at {t.lat_deg:.6f}, {t.lon_deg:.6f}"
                 )
             g = self.payload.gimbal.attitude
             self.camera.report(rep, now, self.estimate.yaw_rad + g.yaw_rad, g.pitch_rad)

@@ -119,21 +119,52 @@ def test_gimbal_command_points_the_camera() -> None:
     assert p.gimbal.attitude.time_us == 500_000
 
 
-def test_a_fire_below_is_reported_once_new_then_at_the_report_period() -> None:
+def test_a_still_fire_below_is_reported_once_on_its_third_frame() -> None:
     r = payload(OneBurningCell())
     p = r.stack
     fly(r, 100.0, 0.0, 40.0, 12.0)  # nadir camera right above the burning cell, 2 Hz frames
     fires = [r for r in p.drain() if isinstance(r, FireReported)]
     assert p.frames == 24
-    assert fires[0].new and all(not f.new for f in fires[1:])
-    # confirmed on the 2nd detection (0.5 s), then again every 5 s: t = 0.52, 5.52, 10.52 s
-    assert [round(f.time_us / 1e6, 2) for f in fires] == [0.52, 5.52, 10.52]
+    # confirmed once seen in 3 frames (0.02, 0.52, 1.02 s); a fire that does not move
+    # (by more than its uncertainty) is not reported again
+    assert [round(f.time_us / 1e6, 2) for f in fires] == [1.02]
+    assert fires[0].new and fires[0].merged == ()
+    assert math.isfinite(fires[0].uncertainty_m) and fires[0].uncertainty_m < 1.0
     tr = fires[0].track
     assert abs(tr.n_m - 100.0) < 5.0 and abs(tr.e_m) < 5.0  # a perfect estimate: in the cell
     # every stack record has its truth row on the simulator side, on the same key
     truth = {(t.time_s, t.hot_spot): t for t in r.sim.truth}
     assert p.tracker.records and all((x.time_s, x.hot_spot) in truth for x in p.tracker.records)
     assert {(t.true_n_m, t.true_e_m) for t in r.sim.truth if not t.false_alarm} == {(100.0, 0.0)}
+
+
+class OneMovingCell(OneBurningCell):
+    """The burning cell running north at 1 m/s from (100, 0) at t = 0."""
+
+    def burning_cells_in(
+        self, n_min: float, n_max: float, e_min: float, e_max: float, t_s: float
+    ) -> np.ndarray:
+        n = 100.0 + t_s
+        if n_min <= n <= n_max and e_min <= 0.0 <= e_max:
+            return np.array([[n, 0.0, 2000.0, 900.0]])
+        return np.zeros((0, 4))
+
+
+def test_a_moving_fire_is_reported_again_when_it_moved_more_than_its_uncertainty() -> None:
+    r = payload(OneMovingCell())
+    p = r.stack
+    fly(r, 110.0, 0.0, 40.0, 20.0)  # the cell stays in the 25 m long footprint for 20 s
+    fires = [x for x in p.drain() if isinstance(x, FireReported)]
+    assert fires[0].new and all(not f.new for f in fires[1:])
+    assert len({f.track.track_id for f in fires}) == 1
+    # updates at most every 5 s, each after a move larger than the uncertainty it carries
+    times = [f.time_us / 1e6 for f in fires]
+    assert len(times) >= 3 and round(times[0], 2) == 1.02
+    assert all(b - a >= 5.0 for a, b in zip(times, times[1:], strict=False))
+    for a, b in zip(fires, fires[1:], strict=False):
+        moved = math.hypot(b.track.recent_n_m - a.track.recent_n_m, b.track.recent_e_m - a.track.recent_e_m)
+        assert moved > b.uncertainty_m > 0.0
+    assert fires[-1].track.recent_n_m > fires[0].track.recent_n_m + 8.0  # the row moves north
 
 
 def test_no_detection_frames_below_10_m_or_on_the_ground() -> None:
