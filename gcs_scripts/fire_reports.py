@@ -3,14 +3,16 @@
 The vehicle tells the ground about a fire in two standard ways (docs/mavlink.md):
 
 * a STATUSTEXT (severity WARNING) the first time track N is confirmed,
-  ``"Fire N at LAT, LON (CONF%)"`` — every MAVLink client shows it;
+  ``"Fire N at LAT, LON (CONF%)"`` — every MAVLink client shows it — and when announced
+  tracks turn out to be one fire, ``"Fire 8 is Fire 4 at LAT, LON"``;
 * a CAMERA_IMAGE_CAPTURED from its camera component (compid 100) for each fire report,
   geotagged with the geolocated fire position and ``file_url``
-  ``hexsitl://fire/<track>?conf=<c>&temp_k=<T>&new=<0|1>&n=<count>``; photos carry
-  ``hexsitl://photo/<index>`` and the vehicle's position.
+  ``hexsitl://fire/<track>?conf=<c>&temp_k=<T>&new=<0|1>&n=<count>&unc_m=<u>[&merged=8]``;
+  photos carry ``hexsitl://photo/<index>`` and the vehicle's position.
 
-:class:`DetectionLog` merges both into one row per track, so fire_survey, fire_track and
-monitor print the same table. Parsers return None for anything else: peer text never raises.
+:class:`DetectionLog` merges both into one row per track id, so fire_survey, fire_track and
+monitor print the same table: an update moves the row, a merge replaces the merged ids'
+rows by the survivor's. Parsers return None for anything else: peer text never raises.
 Like monitor, this module imports nothing from the vehicle (a client over the wire).
 """
 
@@ -31,6 +33,10 @@ FIRE_TEXT_RE = re.compile(
     rf"^\s*Fire\s+(?P<track>\d+)\s+at\s+(?P<lat>{_NUM})\s*,\s*(?P<lon>{_NUM})"
     rf"\s*\(\s*(?P<conf>{_NUM})\s*%\s*\)"
 )
+MERGE_TEXT_RE = re.compile(
+    rf"^\s*Fire\s+(?P<gone>\d+(?:\s*,\s*\d+)*)\s+is\s+Fire\s+(?P<track>\d+)\s+at\s+"
+    rf"(?P<lat>{_NUM})\s*,\s*(?P<lon>{_NUM})"
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,6 +50,16 @@ class FireText:
 
 
 @dataclass(frozen=True, slots=True)
+class MergeText:
+    """A parsed merge STATUSTEXT: ``merged_ids`` are now ``track_id``, at (lat, lon)."""
+
+    track_id: int
+    merged_ids: tuple[int, ...]
+    lat_deg: float
+    lon_deg: float
+
+
+@dataclass(frozen=True, slots=True)
 class FireUrl:
     """The query of a fire report's ``file_url``; NaN / 0 where a field is missing."""
 
@@ -52,6 +68,9 @@ class FireUrl:
     temperature_k: float
     new: bool
     count: int
+    uncertainty_m: float = math.nan
+    merged_ids: tuple[int, ...] = ()
+    """Ids the vehicle merged into this track (their rows go)."""
 
 
 def _latlon_ok(lat: float, lon: float) -> bool:
@@ -67,6 +86,24 @@ def parse_fire_text(text: str) -> FireText | None:
     if not _latlon_ok(lat, lon):
         return None
     return FireText(int(m["track"]), lat, lon, conf / 100.0)
+
+
+def _ids(text: str) -> tuple[int, ...]:
+    """``"6, 8"`` -> (6, 8); () unless every item is a number."""
+    items = [x.strip() for x in text.split(",")]
+    return tuple(int(x) for x in items) if all(x.isdigit() for x in items) else ()
+
+
+def parse_merge_text(text: str) -> MergeText | None:
+    """``"Fire 8 is Fire 4 at 47.399541, 8.541626"`` -> MergeText(4, (8,), 47.3995.., 8.5416..)."""
+    m = MERGE_TEXT_RE.match(text)
+    if m is None:
+        return None
+    lat, lon = float(m["lat"]), float(m["lon"])
+    gone = _ids(m["gone"])
+    if not _latlon_ok(lat, lon) or not gone:
+        return None
+    return MergeText(int(m["track"]), gone, lat, lon)
 
 
 def _fraction(v: float) -> float:
@@ -102,6 +139,8 @@ def parse_fire_url(url: str) -> FireUrl | None:
         temperature_k=_query_float(q, "temp_k"),
         new=_query_float(q, "new") == 1.0,
         count=int(count) if math.isfinite(count) and count >= 0 else 0,
+        uncertainty_m=_query_float(q, "unc_m"),
+        merged_ids=_ids(q["merged"][0]) if q.get("merged") else (),
     )
 
 
@@ -152,6 +191,10 @@ class FireRecord:
     temperature_k: float = math.nan
     reports: int = 1
     """Messages heard about this track (STATUSTEXT and camera reports)."""
+    uncertainty_m: float = math.nan
+    """The latest report's uncertainty (its ``unc_m``)."""
+    merged_ids: tuple[int, ...] = ()
+    """Ids merged into this track: the same fire, reported earlier under another id."""
 
 
 class DetectionLog:
@@ -159,6 +202,8 @@ class DetectionLog:
 
     def __init__(self) -> None:
         self._records: dict[int, FireRecord] = {}
+        self._alias: dict[int, int] = {}
+        """Merged-away id -> the id it became (late or re-sent reports are redirected)."""
         self.photos = 0
         self.latest: FireRecord | None = None
         """The track of the most recent fire report (the fire to follow)."""
@@ -173,6 +218,7 @@ class DetectionLog:
     def _update(
         self, track_id: int, lat: float, lon: float, conf: float, t_s: float
     ) -> tuple[FireRecord, bool]:
+        track_id = self.resolve(track_id)
         rec = self._records.get(track_id)
         if rec is None:
             rec = FireRecord(track_id, lat, lon, conf, t_s, t_s, reports=0, count=0)
@@ -189,8 +235,42 @@ class DetectionLog:
         self.latest = rec
         return rec, created
 
+    def resolve(self, track_id: int) -> int:
+        """The id a track is known by now (itself unless it was merged away)."""
+        seen: set[int] = set()
+        while track_id in self._alias and track_id not in seen:
+            seen.add(track_id)
+            track_id = self._alias[track_id]
+        return track_id
+
+    def _merge(self, survivor: FireRecord, merged_ids: tuple[int, ...]) -> None:
+        """Replace the merged ids' rows by the survivor's (earliest first seen, best
+        confidence, reports summed)."""
+        for gone in merged_ids:
+            if gone == survivor.track_id:
+                continue
+            self._alias[gone] = survivor.track_id
+            old = self._records.pop(gone, None)
+            if old is not None:
+                survivor.first_seen_s = min(survivor.first_seen_s, old.first_seen_s)
+                survivor.last_seen_s = max(survivor.last_seen_s, old.last_seen_s)
+                if math.isfinite(old.confidence) and not old.confidence <= survivor.confidence:
+                    survivor.confidence = old.confidence
+                survivor.reports += old.reports
+                survivor.count = max(survivor.count, old.count)
+                survivor.merged_ids += (gone, *old.merged_ids)
+            elif gone not in survivor.merged_ids:
+                survivor.merged_ids += (gone,)
+        survivor.merged_ids = tuple(sorted(set(survivor.merged_ids)))
+
     def add_text(self, text: str, t_s: float) -> FireRecord | None:
-        """A STATUSTEXT; the record when it was a fire report (None otherwise)."""
+        """A STATUSTEXT; the record when it was a fire report or a merge (None otherwise)."""
+        merge = parse_merge_text(text)
+        if merge is not None:
+            rec, _ = self._update(merge.track_id, merge.lat_deg, merge.lon_deg, math.nan, t_s)
+            rec.count = max(rec.count, 1)
+            self._merge(rec, merge.merged_ids)
+            return rec
         fire = parse_fire_text(text)
         if fire is None:
             return None
@@ -210,6 +290,10 @@ class DetectionLog:
         rec.count = max(rec.count, fire.count, 1)
         if math.isfinite(fire.temperature_k):
             rec.temperature_k = fire.temperature_k
+        if math.isfinite(fire.uncertainty_m):
+            rec.uncertainty_m = fire.uncertainty_m
+        if fire.merged_ids:
+            self._merge(rec, fire.merged_ids)
         return True
 
     def nearest(self, lat_deg: float, lon_deg: float) -> tuple[FireRecord, float] | None:

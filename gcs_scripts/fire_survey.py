@@ -283,6 +283,7 @@ class FireListener:
         self.say = say
         self.camera_reports = 0
         self._announced: set[int] = set()
+        self._merges_said: set[int] = set()
         self._tasks: list[asyncio.Task[None]] = []
 
     def start(self) -> None:
@@ -292,7 +293,15 @@ class FireListener:
         ]
 
     def _announce(self, rec: FireRecord, how: str) -> None:
-        """One line per new track, from whichever message arrives first."""
+        """One line per new track, from whichever message arrives first, and one per id
+        the vehicle merged into it (the table then holds the survivor's row only)."""
+        for gone in rec.merged_ids:
+            if gone not in self._merges_said:
+                self._merges_said.add(gone)
+                self.say(
+                    f"FIRE {gone} is FIRE {rec.track_id} (one fire) at "
+                    f"{rec.lat_deg:.6f}, {rec.lon_deg:.6f} {how}"
+                )
         if rec.track_id in self._announced:
             return
         self._announced.add(rec.track_id)

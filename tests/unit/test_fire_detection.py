@@ -22,6 +22,8 @@ from autopilot.payload.fire_detection import (
     CSV_COLUMNS,
     DetectionRecord,
     DetectionTracker,
+    FireMergedEvent,
+    NewFireEvent,
     geolocate,
     load_detections_csv,
     save_detections_csv,
@@ -302,6 +304,54 @@ def test_events_of_tracks_merged_later_in_the_same_frame_are_dropped() -> None:
     events = tr.process_frame(frame, estimate((0.0, 0.0, -50.0)), INFO, 0.0)
     assert [ev.track.track_id for ev in events] == [1]
     assert [(t.track_id, t.count) for t in tr.tracks] == [(1, 5)]
+
+
+def nadir_frame(t_us: int, ground_ne: list[tuple[float, float]]) -> CameraFrame:
+    """A nadir frame from 50 m over (0, 0) whose hot spots lie at the given ground points."""
+    pose = TruePose((0.0, 0.0, -50.0), 0.0, -90 * DEG)
+    spots = []
+    for n, e in ground_ne:
+        px = ground_to_pixel(n, e, 0.0, CAM, pose)
+        assert px is not None
+        spots.append(HotSpot(px[0], px[1], 700.0, 0.9))
+    return CameraFrame(t_us, gimbal(-90), tuple(spots))
+
+
+def test_confirmation_needs_detections_from_distinct_frames() -> None:
+    tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2, confirm_frames=3)
+    est = estimate((0.0, 0.0, -50.0))
+    # three hot spots in one frame: 3 detections but 1 frame, not confirmed
+    assert tr.process_frame(nadir_frame(0, [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]), est, INFO, 0.0) == []
+    assert tr.process_frame(nadir_frame(500_000, [(0.5, 0.5)]), est, INFO, 0.0) == []
+    (ev,) = tr.process_frame(nadir_frame(1_000_000, [(0.0, 0.5)]), est, INFO, 0.0)
+    assert isinstance(ev, NewFireEvent) and (ev.track.track_id, ev.track.count) == (1, 5)
+    assert tr.announced == [(1.0, 1)]
+    assert ev.track.recent_spread_m == pytest.approx(
+        math.sqrt(np.mean([(n - 0.3) ** 2 + (e - 0.4) ** 2 for n, e in
+                           [(0, 0), (1, 0), (0, 1), (0.5, 0.5), (0, 0.5)]])), abs=0.05)  # fmt: skip
+    # two tentative tracks of one frame each, linked by a third frame's detection: their
+    # frames add up (3 distinct), so the merged track confirms as the older id
+    tr2 = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2, confirm_frames=3)
+    assert tr2.process_frame(nadir_frame(0, [(0.0, -10.0)]), est, INFO, 0.0) == []
+    assert tr2.process_frame(nadir_frame(500_000, [(0.0, 10.0)]), est, INFO, 0.0) == []
+    (ev2,) = tr2.process_frame(nadir_frame(1_000_000, [(0.0, 0.0)]), est, INFO, 0.0)
+    assert isinstance(ev2, NewFireEvent) and ev2.track.track_id == 1
+    assert tr2.merge_log == []  # nothing announced was merged: the ground heard only 1
+
+
+def test_a_merge_of_announced_tracks_is_an_event_naming_the_merged_ids() -> None:
+    tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
+    est = estimate((0.0, 0.0, -50.0))
+    (a,) = tr.process_frame(nadir_frame(0, [(0.0, -15.0), (0.0, -14.0)]), est, INFO, 0.0)
+    (b,) = tr.process_frame(nadir_frame(500_000, [(0.0, 15.0), (0.0, 14.0)]), est, INFO, 0.0)
+    assert (a.track.track_id, b.track.track_id) == (1, 2)
+    # (0, 0): 14 m from (0, -14) and from (0, 14): one fire, id 1 survives, 2 is told gone
+    (m,) = tr.process_frame(nadir_frame(1_000_000, [(0.0, 0.0)]), est, INFO, 0.0)
+    assert isinstance(m, FireMergedEvent)
+    assert (m.time_s, m.track.track_id, m.merged_ids, m.track.count) == (1.0, 1, (2,), 5)
+    assert tr.merge_log == [(1.0, 1, (2,))]
+    assert tr.announced == [(0.0, 1), (0.5, 2)]
+    assert [t.track_id for t in tr.tracks] == [1]
 
 
 def test_the_reported_position_is_the_mean_of_the_last_seconds() -> None:

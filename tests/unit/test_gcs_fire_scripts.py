@@ -19,6 +19,8 @@ from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
 from autopilot.tools.demo import free_udp_port
 from gcs_scripts import fire_survey, fire_track, monitor, survey_plan
 from gcs_scripts.fire_reports import (
+    MergeText,
+    parse_merge_text,
     DetectionLog,
     FireText,
     FireUrl,
@@ -181,6 +183,46 @@ def test_text_and_camera_reports_merge_into_one_track() -> None:
     log.add_text("Fire 7 at 47.399000, 8.543000 (80%)", 50.0)
     assert [r.track_id for r in log.records] == [2, 7]
     assert log.latest is not None and log.latest.track_id == 7
+
+
+def test_a_merge_replaces_the_merged_ids_row_and_an_update_moves_the_row() -> None:
+    log = DetectionLog()
+    log.add_text("Fire 4 at 47.399800, 8.542400 (100%)", 140.0)
+    log.add_text("Fire 8 at 47.399600, 8.541700 (90%)", 179.0)
+    log.add_capture(47.3996, 8.5417, "hexsitl://fire/8?conf=0.9&temp_k=700&new=1&n=3", 179.0)
+    assert [r.track_id for r in log.records] == [4, 8]
+    # the camera's merge report: 8 is now 4, at 4's new position
+    assert log.add_capture(
+        47.3997, 8.5420, "hexsitl://fire/4?conf=1.00&temp_k=773&new=0&n=150&unc_m=9.5&merged=8", 180
+    )
+    (only,) = log.records
+    assert (only.track_id, only.lat_deg, only.lon_deg) == (4, 47.3997, 8.5420)
+    assert (only.merged_ids, only.first_seen_s, only.reports, only.count) == ((8,), 140.0, 4, 150)
+    assert only.uncertainty_m == 9.5
+    # the STATUSTEXT of the same merge, and a late report under the old id, land on row 4
+    rec = log.add_text("Fire 8 is Fire 4 at 47.399710, 8.542010", 180.5)
+    assert rec is only and (only.lat_deg, only.lon_deg) == (47.39971, 8.54201)
+    log.add_capture(47.3995, 8.5419, "hexsitl://fire/8?conf=0.9&n=4", 181.0)
+    assert [r.track_id for r in log.records] == [4] and log.resolve(8) == 4
+    assert (only.lat_deg, only.lon_deg) == (47.3995, 8.5419)  # an update moves the row
+    # a merge text heard before anything else about the survivor creates its row
+    log2 = DetectionLog()
+    log2.add_text("Fire 2 at 47.399000, 8.543000 (80%)", 10.0)
+    log2.add_text("Fire 2, 3 is Fire 1 at 47.399100, 8.543100", 12.0)
+    assert [(r.track_id, r.merged_ids) for r in log2.records] == [(1, (2, 3))]
+    assert log2.records[0].confidence == 0.8  # the merged row's confidence carries over
+
+
+def test_merge_texts_and_urls_parse() -> None:
+    got = parse_merge_text("Fire 6,8 is Fire 4 at 47.399823, 8.542395")
+    assert got == MergeText(4, (6, 8), 47.399823, 8.542395)
+    assert parse_merge_text("Fire 4 at 47.399823, 8.542395 (100%)") is None
+    assert parse_merge_text("Fire x is Fire 4 at 47.3, 8.5") is None
+    assert parse_fire_text("Fire 8 is Fire 4 at 47.399823, 8.542395") is None
+    u = parse_fire_url("hexsitl://fire/4?conf=1&n=9&unc_m=2.5&merged=6,8")
+    assert u is not None and (u.merged_ids, u.uncertainty_m) == ((6, 8), 2.5)
+    u2 = parse_fire_url("hexsitl://fire/4?conf=1&merged=6,x")
+    assert u2 is not None and u2.merged_ids == ()
 
 
 def test_nearest_track() -> None:
