@@ -100,6 +100,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="fly a short survey mission with a MAVSDK script")
     demo.add_argument("--speedup", default="10", help="vehicle speed-up for the demo")
     demo.add_argument("--log-dir", type=Path, default=Path("hexsitl-demo"), help="log directory")
+    demo.add_argument("--seed", type=int, default=0, help="the vehicle's run seed (>= 0)")
     params = sub.add_parser("params", help="print the parameter reference (Markdown)")
     params.add_argument("--write", type=Path, default=None, help="also write it to this file")
     bench = sub.add_parser("bench", help="benchmarks")
@@ -271,7 +272,9 @@ def cmd_params(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from autopilot.tools.demo import run_demo
 
-    return run_demo(_parse_speedup(args.speedup), args.log_dir)
+    if args.seed < 0:
+        raise ConfigError(f"--seed: {args.seed} must be >= 0")
+    return run_demo(_parse_speedup(args.speedup), args.log_dir, args.seed)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

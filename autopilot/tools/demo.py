@@ -39,7 +39,7 @@ def free_udp_port(host: str = "127.0.0.1") -> int:
 
 
 def vehicle_command(
-    speedup: float | None, log_dir: Path, api_port: int, scenario: Path
+    speedup: float | None, log_dir: Path, api_port: int, scenario: Path, seed: int = 0
 ) -> list[str]:
     """The child's command line: API link to ``api_port``, no GCS link, stop once landed."""
     return [
@@ -59,6 +59,8 @@ def vehicle_command(
         "--no-gcs-link",
         "--scenario",
         str(scenario),
+        "--seed",
+        str(seed),
     ]
 
 
@@ -140,17 +142,19 @@ async def _fly(proc: asyncio.subprocess.Process, plan: Path, port: int, say: Say
                     await t
 
 
-async def demo(speedup: float | None, log_dir: Path, say: Say = print) -> int:
+async def demo(speedup: float | None, log_dir: Path, say: Say = print, seed: int = 0) -> int:
     """Start the vehicle, fly the survey plan, report where the logs are; 0 on success."""
     log_dir = log_dir.resolve()
     port = free_udp_port()
     scenario_ref = resources.files("sim.scenarios") / DEMO_SCENARIO
     with resources.as_file(scenario_ref) as scenario:
-        return await _demo(speedup, log_dir, port, scenario, say)
+        return await _demo(speedup, log_dir, port, scenario, say, seed)
 
 
-async def _demo(speedup: float | None, log_dir: Path, port: int, scenario: Path, say: Say) -> int:
-    cmd = vehicle_command(speedup, log_dir, port, scenario)
+async def _demo(
+    speedup: float | None, log_dir: Path, port: int, scenario: Path, say: Say, seed: int = 0
+) -> int:
+    cmd = vehicle_command(speedup, log_dir, port, scenario, seed)
     say(f"demo: starting the vehicle ({'max' if speedup is None else f'{speedup:g}x'} speed)")
     proc = await asyncio.create_subprocess_exec(
         *cmd,
@@ -190,14 +194,15 @@ async def _demo(speedup: float | None, log_dir: Path, port: int, scenario: Path,
     return 0
 
 
-def run_demo(speedup: float | None, log_dir: Path) -> int:
-    """Entry point of ``hexsitl demo``; 130 when interrupted."""
+def run_demo(speedup: float | None, log_dir: Path, seed: int = 0) -> int:
+    """Entry point of ``hexsitl demo`` (``seed``: the vehicle's ``--seed``); 130 when
+    interrupted."""
 
     def say(line: str) -> None:
         print(line, flush=True)
 
     try:
-        return asyncio.run(demo(speedup, log_dir, say))
+        return asyncio.run(demo(speedup, log_dir, say, seed))
     except KeyboardInterrupt:
         print("demo: interrupted", file=sys.stderr)
         return 130

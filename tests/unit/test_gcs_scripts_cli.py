@@ -348,8 +348,19 @@ def test_demo_vehicle_command() -> None:
         "--no-gcs-link",
         "--scenario",
         "/s/fire.toml",
+        "--seed",
+        "0",
     ]
     assert vehicle_command(10.0, Path("x"), 1, Path("s"))[cmd.index("--speedup") + 1] == "10"
+    seeded = vehicle_command(None, Path("x"), 1, Path("s"), seed=3)
+    assert seeded[seeded.index("--seed") + 1] == "3"
+
+
+def test_demo_takes_a_seed() -> None:
+    from autopilot.sitl.cli import build_parser
+
+    assert build_parser().parse_args(["demo", "--seed", "4"]).seed == 4
+    assert build_parser().parse_args(["demo"]).seed == 0
 
 
 def test_free_udp_port_can_be_bound() -> None:
