@@ -148,11 +148,31 @@ def first_detection_s(records: Sequence[ScoredDetection]) -> float:
     return min((r.time_s for r in records if not r.false_alarm), default=math.nan)
 
 
+def final_id(track_id: int, merge_log: Sequence[tuple[float, int, tuple[int, ...]]]) -> int:
+    """The id an announced track ended the flight as (through the tracker's merges)."""
+    into = {gone: keep for _, keep, ids in merge_log for gone in ids}
+    seen: set[int] = set()
+    while track_id in into and track_id not in seen:
+        seen.add(track_id)
+        track_id = into[track_id]
+    return track_id
+
+
 def first_confirmed_fire_s(
-    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
+    records: Sequence[ScoredDetection],
+    confirm_count: int = CONFIRM_COUNT,
+    announced: Sequence[tuple[float, int]] | None = None,
+    merge_log: Sequence[tuple[float, int, tuple[int, ...]]] = (),
 ) -> float:
-    """When the first track holding a real fire detection reached ``confirm_count``
-    detections: the time the vehicle reports "Fire N at ..." (NaN: never)."""
+    """When the vehicle first reported "Fire N at ..." for a track holding a real fire
+    detection (NaN: never). ``announced``: the tracker's (time, id) of each report; without
+    it, when a track reached ``confirm_count`` detections (the rule before tracks needed
+    several frames)."""
+    if announced is not None:
+        real = {r.track_id for r in records if not r.false_alarm}
+        return min(
+            (t for t, i in announced if final_id(i, merge_log) in real), default=math.nan
+        )
     by_track: dict[int, list[ScoredDetection]] = {}
     for r in sorted(records, key=lambda r: r.time_s):
         by_track.setdefault(r.track_id, []).append(r)
@@ -171,18 +191,26 @@ class TrackCounts:
     false_alarms: int
     """Detections of no fire (sun-warmed ground)."""
     tracks: int
-    """Confirmed tracks (>= confirm_count detections) holding a real fire detection."""
+    """Confirmed tracks holding a real fire detection, at the end of the flight."""
     false_tracks: int
     """Confirmed tracks made only of false alarms: what the ground station wrongly hears."""
 
 
 def track_counts(
-    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
+    records: Sequence[ScoredDetection],
+    confirm_count: int = CONFIRM_COUNT,
+    confirmed_ids: frozenset[int] | None = None,
 ) -> TrackCounts:
+    """Counts by final track id; a track is confirmed when the tracker said so
+    (``confirmed_ids``), or, without them, when it holds ``confirm_count`` detections."""
     by_track: dict[int, list[bool]] = {}
     for r in records:
         by_track.setdefault(r.track_id, []).append(r.false_alarm)
-    confirmed = [fa for fa in by_track.values() if len(fa) >= confirm_count]
+    confirmed = [
+        fa
+        for i, fa in by_track.items()
+        if (i in confirmed_ids if confirmed_ids is not None else len(fa) >= confirm_count)
+    ]
     false_tracks = sum(1 for fa in confirmed if all(fa))
     n_false = sum(1 for r in records if r.false_alarm)
     return TrackCounts(len(records) - n_false, n_false, len(confirmed) - false_tracks, false_tracks)
@@ -278,6 +306,12 @@ class Flight:
     wall_s: float
     landed: bool
     ignition_s: float
+    announced: tuple[tuple[float, int], ...] | None = None
+    """(time s, id) of every "Fire N at ..." the vehicle sent (None: not recorded)."""
+    merge_log: tuple[tuple[float, int, tuple[int, ...]], ...] = ()
+    """(time s, survivor, merged ids) of every merge the ground station was told of."""
+    confirmed_ids: frozenset[int] | None = None
+    """Ids of the tracks confirmed at the end (None: count detections instead)."""
 
 
 def fly(
@@ -326,6 +360,9 @@ def fly(
         wall_s=wall,
         landed=v.landed_and_disarmed,
         ignition_s=ign,
+        announced=tuple(v.payload.tracker.announced),
+        merge_log=tuple(v.payload.tracker.merge_log),
+        confirmed_ids=frozenset(t.track_id for t in v.payload.tracker.confirmed_tracks),
     )
 
 
@@ -362,6 +399,10 @@ class RunResult:
     wall_s: float
     log_dir: str | None = None
     report: str | None = None
+    fires_announced: int = 0
+    """"Fire N at ..." texts the vehicle sent (the ground station's count of fires)."""
+    merges_reported: int = 0
+    """Merge reports sent ("Fire 8 is Fire 4 ...")."""
 
     def to_json(self) -> dict[str, Any]:
         return _json_safe(asdict(self))
@@ -381,8 +422,10 @@ def score_flight(
     err = g.error_m
     tk = takeoff_time_s(flight.log)
     t_det = first_detection_s(flight.records)
-    t_conf = first_confirmed_fire_s(flight.records)
-    counts = track_counts(flight.records)
+    t_conf = first_confirmed_fire_s(
+        flight.records, announced=flight.announced, merge_log=flight.merge_log
+    )
+    counts = track_counts(flight.records, confirmed_ids=flight.confirmed_ids)
     cov = achieved_coverage(flight.log, area)
     return RunResult(
         variant=variant,
@@ -408,6 +451,8 @@ def score_flight(
         coverage_planned=planned,
         sim_s=flight.sim_s,
         wall_s=flight.wall_s,
+        fires_announced=len(flight.announced or ()),
+        merges_reported=len(flight.merge_log),
     )
 
 
@@ -458,6 +503,8 @@ class VariantSummary:
     sim_s: float
     wall_s: float
     """Mean over runs."""
+    fires_announced_per_run: float = math.nan
+    merges_reported_per_run: float = math.nan
 
     def to_json(self) -> dict[str, Any]:
         return _json_safe(asdict(self))
@@ -498,6 +545,8 @@ def summarize_variant(
         coverage_planned=mean([r.coverage_planned for r in runs]),
         sim_s=mean([r.sim_s for r in runs]),
         wall_s=mean([r.wall_s for r in runs]),
+        fires_announced_per_run=sum(r.fires_announced for r in runs) / k,
+        merges_reported_per_run=sum(r.merges_reported for r in runs) / k,
     )
 
 
@@ -520,6 +569,8 @@ def format_table(summaries: Sequence[VariantSummary]) -> str:
         ("confirmed fire tracks per run", lambda s: f(s.tracks_per_run)),
         ("false-alarm detections per run", lambda s: f(s.false_alarms_per_run)),
         ("false tracks per run", lambda s: f(s.false_tracks_per_run)),
+        ('"Fire N" reports sent per run', lambda s: f(s.fires_announced_per_run)),
+        ("merge reports sent per run", lambda s: f(s.merges_reported_per_run)),
         ("detection error mean, m", lambda s: f(s.error.mean_m, ".2f")),
         ("detection error median, m", lambda s: f(s.error.median_m, ".2f")),
         ("detection error p95, m", lambda s: f(s.error.p95_m, ".2f")),

@@ -21,6 +21,7 @@ from autopilot.tools.bench_fire import (
     demo_plan_path,
     demo_scenario_path,
     error_stats,
+    final_id,
     first_confirmed_fire_s,
     first_detection_s,
     fly,
@@ -88,6 +89,19 @@ def test_track_counts() -> None:
     c = track_counts(RECORDS)
     # 3 fire detections, 2 false alarms; confirmed: track 1 (false), track 2 (fire)
     assert (c.detections, c.false_alarms, c.tracks, c.false_tracks) == (3, 2, 1, 1)
+
+
+def test_counts_follow_what_the_tracker_confirmed_and_announced() -> None:
+    # the tracker confirmed only track 2 (track 1's two false alarms were one frame apart
+    # too few): no false track; its report went out as id 5, merged into 2 at 6 s
+    c = track_counts(RECORDS, confirmed_ids=frozenset({2}))
+    assert (c.detections, c.false_alarms, c.tracks, c.false_tracks) == (3, 2, 1, 0)
+    merges = ((6.0, 2, (5,)),)
+    assert final_id(5, merges) == 2 and final_id(3, merges) == 3
+    assert first_confirmed_fire_s(RECORDS, announced=[(5.5, 5)], merge_log=merges) == 5.5
+    # an announcement of the false-alarm track does not count as the first fire
+    assert first_confirmed_fire_s(RECORDS, announced=[(2.0, 1), (5.5, 2)]) == 5.5
+    assert math.isnan(first_confirmed_fire_s(RECORDS, announced=[]))
 
 
 def synthetic_log() -> dict[str, np.ndarray]:
