@@ -229,9 +229,13 @@ class DetectionTracker:
     of detections, not on the number of tracks or of detections so far.
 
     A track is confirmed (and a :class:`NewFireEvent` emitted, once per track) when it
-    holds ``confirm_count`` detections from at least ``confirm_frames`` distinct frames:
-    a false alarm is a random hot pixel of one frame, a fire persists from frame to frame
-    (the payload asks for 3 frames: docs/fire_reporting.md). When one detection links
+    holds ``confirm_count`` detections from at least ``confirm_frames`` distinct frames
+    within ``confirm_window_s``: a false alarm is a random hot pixel of one frame, a fire
+    persists from frame to frame while it is in view (the payload asks for 3 frames within
+    1.6 s: docs/fire_reporting.md). With ``same_fire_radius_m``,
+    a track that would be confirmed within that distance of a confirmed track joins it
+    instead: a fire's burning cells are a ring around cooled ground, and the camera can see
+    two parts of the ring, more than the link radius apart, before the cells between. When one detection links
     confirmed tracks, the oldest keeps its id and a :class:`FireMergedEvent` names the
     others, so the ground station hears one fire. A track's reported position (``lat_deg``/``lon_deg``) is the
     mean of its detections of the last ``recent_window_s`` before its latest one: where
@@ -246,21 +250,33 @@ class DetectionTracker:
         confirm_count: int = 2,
         recent_window_s: float = 10.0,
         confirm_frames: int = 1,
+        same_fire_radius_m: float | None = None,
+        confirm_window_s: float = math.inf,
     ) -> None:
         if not (
             merge_radius_m > 0.0
             and confirm_count >= 1
             and recent_window_s >= 0.0
             and confirm_frames >= 1
+            and (same_fire_radius_m is None or same_fire_radius_m >= merge_radius_m)
+            and confirm_window_s >= 0.0
         ):
             raise ValueError(
-                "merge_radius_m must be > 0, confirm_count >= 1, confirm_frames >= 1 and "
-                "recent_window_s >= 0"
+                "merge_radius_m must be > 0, confirm_count >= 1, confirm_frames >= 1, "
+                "recent_window_s >= 0, confirm_window_s >= 0 and "
+                "same_fire_radius_m >= merge_radius_m"
             )
         self.origin = origin
         self.merge_radius_m = merge_radius_m
         self.confirm_count = confirm_count
         self.confirm_frames = confirm_frames
+        self.confirm_window_s = confirm_window_s
+        """The ``confirm_frames`` frames must lie within this span (s)."""
+        self.same_fire_radius_m = same_fire_radius_m
+        """A track that would be confirmed with a detection this close to a confirmed
+        track's joins that track instead (None: off)."""
+        self.joined = 0
+        """Tracks that joined a confirmed track nearby instead of being announced."""
         self.recent_window_s = recent_window_s
         self.records: list[DetectionRecord] = []
         """One per detection; ``track_id`` is rewritten to the surviving id on a merge."""
@@ -428,11 +444,50 @@ class DetectionTracker:
             not tr.confirmed
             and tr.count >= self.confirm_count
             and tr.frame_times is not None
-            and len(tr.frame_times) >= self.confirm_frames
+            and self._persistent(tr.frame_times)
         ):
+            host = self._confirmed_near(tr)
+            if host is not None:
+                self._merge([host, tr])  # the host keeps its id; nothing new to announce
+                self.joined += 1
+                return None
             tr.confirmed = True
             tr.frame_times = None
             return NewFireEvent(time_s, self._snapshot(tr, ground_up_m))
+        return None
+
+    def _persistent(self, frame_times: set[float]) -> bool:
+        """``confirm_frames`` distinct frames within ``confirm_window_s`` of each other."""
+        k = self.confirm_frames
+        if len(frame_times) < k:
+            return False
+        ts = sorted(frame_times)
+        w = self.confirm_window_s + 1e-9
+        return any(ts[i + k - 1] - ts[i] <= w for i in range(len(ts) - k + 1))
+
+    def _confirmed_near(self, tr: _Track) -> _Track | None:
+        """A confirmed track with a detection within ``same_fire_radius_m`` of one of
+        ``tr``'s recent detections (None: none, or the rule is off). Runs once per track
+        that is about to be confirmed."""
+        radius = self.same_fire_radius_m
+        if radius is None:
+            return None
+        r2 = radius * radius
+        cell_m = self.merge_radius_m
+        k = math.ceil(radius / cell_m)
+        for _, n, e in tr.recent:
+            ci, cj = math.floor(n / cell_m), math.floor(e / cell_m)
+            for i in range(ci - k, ci + k + 1):
+                for j in range(cj - k, cj + k + 1):
+                    cell = self._cells.get((i, j))
+                    if cell is None:
+                        continue
+                    for stored, pts in cell.items():
+                        live = _root(stored)
+                        if live is tr or not live.confirmed:
+                            continue
+                        if any((pn - n) ** 2 + (pe - e) ** 2 <= r2 for pn, pe in pts):
+                            return live
         return None
 
     # --- output ----------------------------------------------------------------------------

@@ -58,10 +58,18 @@ MIN_DETECTION_HEIGHT_M = 10.0
 the footprint is a few metres wide and the camera sees mostly the take-off pad, where
 repeated false alarms in the same few pixels would confirm a fire at home."""
 CONFIRM_FRAMES = 3
-"""A track is reported once its detections come from this many detector frames (1.5 s at
-2 Hz): a fire persists, a false alarm (a random hot pixel) rarely recurs within the merge
-radius. With 2 frames the same fire's far edge could be announced as a second fire half a
-second before the next frame showed it to be one (docs/fire_reporting.md)."""
+CONFIRM_WINDOW_S = 1.6
+"""A track is reported once its detections come from CONFIRM_FRAMES detector frames within
+CONFIRM_WINDOW_S (3 of 4 consecutive frames at 2 Hz): a fire in view is seen frame after frame,
+a false alarm is a random hot pixel (0.02 per frame), which over the take-off pad, where
+the footprint is a few metres wide, recurs within the link radius over a minute but not in
+3 of 4 frames running. With 2 frames the same fire's far edge could be announced as a second
+fire half a second before the next frame showed it to be one (docs/fire_reporting.md)."""
+SAME_FIRE_RADIUS_M = 50.0
+"""Hot spots that would make a new track this close to a reported fire's detections are that
+fire: its active cells are a ring around burnt-out ground, and the camera may see two parts
+of the ring (in the demo ~20 m apart, beyond the 15 m link radius) before the cells between
+(docs/fire_reporting.md). Two fires closer than this are reported as one."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,7 +127,12 @@ class FirePayload:
         self.terrain = terrain
         """The a-priori terrain map handed at start, read at the *estimated* position."""
         self.gimbal = GimbalController()
-        self.tracker = DetectionTracker(origin, confirm_frames=CONFIRM_FRAMES)
+        self.tracker = DetectionTracker(
+            origin,
+            confirm_frames=CONFIRM_FRAMES,
+            confirm_window_s=CONFIRM_WINDOW_S,
+            same_fire_radius_m=SAME_FIRE_RADIUS_M,
+        )
         self.report_every_s = report_every_s
         """A confirmed track is reported again at most this often, and only once its
         position moved by more than its uncertainty since the last report."""
