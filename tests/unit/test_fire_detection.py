@@ -339,6 +339,36 @@ def test_confirmation_needs_detections_from_distinct_frames() -> None:
     assert tr2.merge_log == []  # nothing announced was merged: the ground heard only 1
 
 
+def test_the_confirming_frames_must_come_close_together() -> None:
+    # a false alarm that recurs at the same spot once a minute never confirms; a fire
+    # seen in 3 of 4 consecutive frames (2 Hz) does
+    tr = DetectionTracker(ORIGIN, confirm_count=2, confirm_frames=3, confirm_window_s=1.6)
+    assert all(tr.add(60.0 * k, 0, SPOT, 0.0, float(k), 0.0) is None for k in range(5))
+    assert tr.confirmed_tracks == ()
+    assert tr.add(300.0, 0, SPOT, 0.0, 1.0, 0.0) is None
+    assert tr.add(300.5, 0, SPOT, 0.0, 1.0, 0.0) is None  # frames 300.0, 300.5: two
+    ev = tr.add(301.5, 0, SPOT, 0.0, 2.0, 0.0)  # 300.0 .. 301.5 holds three: confirmed
+    assert ev is not None and ev.track.count == 8
+    with pytest.raises(ValueError):
+        DetectionTracker(ORIGIN, confirm_window_s=-1.0)
+
+
+def test_a_would_be_new_track_near_a_reported_fire_joins_it() -> None:
+    tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2, same_fire_radius_m=50.0)
+    assert tr.add(0.0, 0, SPOT, 0.0, 0.0, 0.0) is None
+    assert tr.add(0.5, 0, SPOT, 0.0, 5.0, 0.0) is not None  # fire 1
+    # another part of the same burning ring, 25 m from fire 1's nearest detection
+    assert tr.add(1.0, 0, SPOT, 0.0, 30.0, 0.0) is None  # tentative track 2
+    assert tr.add(1.5, 0, SPOT, 0.0, 32.0, 0.0) is None  # would confirm: joins 1 instead
+    assert [(t.track_id, t.count) for t in tr.tracks] == [(1, 4)]
+    assert [r.track_id for r in tr.records] == [1, 1, 1, 1] and tr.joined == 1
+    assert tr.merge_log == []  # the ground station never heard of 2
+    # 60 m from every detection of fire 1: a fire of its own
+    tr.add(2.0, 0, SPOT, 0.0, 92.0, 0.0)
+    assert tr.add(2.5, 0, SPOT, 0.0, 95.0, 0.0) is not None
+    assert [t.track_id for t in tr.confirmed_tracks] == [1, 3]
+
+
 def test_a_merge_of_announced_tracks_is_an_event_naming_the_merged_ids() -> None:
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2)
     est = estimate((0.0, 0.0, -50.0))
