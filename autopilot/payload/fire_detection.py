@@ -232,14 +232,15 @@ class DetectionTracker:
     holds ``confirm_count`` detections from at least ``confirm_frames`` distinct frames
     within ``confirm_window_s``: a false alarm is a random hot pixel of one frame, a fire
     persists from frame to frame while it is in view (the payload asks for 3 frames within
-    1.6 s: docs/fire_reporting.md). With ``same_fire_radius_m``,
-    a track that would be confirmed within that distance of a confirmed track joins it
-    instead: a fire's burning cells are a ring around cooled ground, and the camera can see
-    two parts of the ring, more than the link radius apart, before the cells between. When one detection links
+    1.6 s: docs/fire_reporting.md). With ``same_fire_radius_m``, a track that would be
+    confirmed within that distance of a confirmed track joins it instead: a fire's burning
+    cells are a ring around cooled ground, and the camera can see two parts of the ring,
+    more than the link radius apart, before the cells between. When one detection links
     confirmed tracks, the oldest keeps its id and a :class:`FireMergedEvent` names the
-    others, so the ground station hears one fire. A track's reported position (``lat_deg``/``lon_deg``) is the
-    mean of its detections of the last ``recent_window_s`` before its latest one: where
-    the camera sees the fire now, not the centroid of everything that ever burned (kept
+    others, so the ground station hears one fire. A track's reported position
+    (``lat_deg``/``lon_deg``) is the mean of its detections of the last
+    ``recent_window_s`` before its latest one: where the camera sees the fire now, not the
+    centroid of everything that ever burned (kept
     as ``n_m``/``e_m``).
     """
 

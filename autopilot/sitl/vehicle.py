@@ -610,7 +610,8 @@ class Vehicle:
                 t = rep.track
                 gone = ",".join(str(i) for i in rep.merged)
                 self.broadcast_statustext(
-                    SEV_WARNING, f"Fire {gone} is Fire {t.track_id} at {t.lat_deg:.6f}, {t.lon_deg:.6f}"
+                    SEV_WARNING,
+                    f"Fire {gone} is Fire {t.track_id} at {t.lat_deg:.6f}, {t.lon_deg:.6f}",
                 )
             g = self.payload.gimbal.attitude
             self.camera.report(rep, now, self.estimate.yaw_rad + g.yaw_rad, g.pitch_rad)

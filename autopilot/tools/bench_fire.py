@@ -170,9 +170,7 @@ def first_confirmed_fire_s(
     several frames)."""
     if announced is not None:
         real = {r.track_id for r in records if not r.false_alarm}
-        return min(
-            (t for t, i in announced if final_id(i, merge_log) in real), default=math.nan
-        )
+        return min((t for t, i in announced if final_id(i, merge_log) in real), default=math.nan)
     by_track: dict[int, list[ScoredDetection]] = {}
     for r in sorted(records, key=lambda r: r.time_s):
         by_track.setdefault(r.track_id, []).append(r)

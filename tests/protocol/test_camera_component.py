@@ -11,8 +11,8 @@ with an index above the last one seen, and asks for skipped indices with REQUEST
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from collections.abc import Iterator
+from dataclasses import replace
 
 import pytest
 from hypothesis import given, settings
@@ -311,7 +311,10 @@ def test_fire_report_carries_the_fire_position_and_the_camera_attitude(rig: Rig)
 def test_fire_update_and_merge_reports_carry_uncertainty_and_merged_ids(rig: Rig) -> None:
     f = fire(4, new=False)
     rig.cam.report(replace(f, uncertainty_m=3.04), 17_500_000, 0.0, 0.0)
-    assert url(rig.take(0)[0]) == "hexsitl://fire/4?conf=0.87&temp_k=650.0&new=0&n=3&t_s=12.5&unc_m=3.0"
+    assert (
+        url(rig.take(0)[0])
+        == "hexsitl://fire/4?conf=0.87&temp_k=650.0&new=0&n=3&t_s=12.5&unc_m=3.0"
+    )
     rig.cam.report(replace(f, record=None, uncertainty_m=2.0, merged=(6, 8)), 18_000_000, 0.0, 0.0)
     cap = rig.take(0)[0]
     assert url(cap).endswith("&unc_m=2.0&merged=6,8")

@@ -321,7 +321,9 @@ def test_confirmation_needs_detections_from_distinct_frames() -> None:
     tr = DetectionTracker(ORIGIN, merge_radius_m=15.0, confirm_count=2, confirm_frames=3)
     est = estimate((0.0, 0.0, -50.0))
     # three hot spots in one frame: 3 detections but 1 frame, not confirmed
-    assert tr.process_frame(nadir_frame(0, [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]), est, INFO, 0.0) == []
+    assert (
+        tr.process_frame(nadir_frame(0, [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]), est, INFO, 0.0) == []
+    )
     assert tr.process_frame(nadir_frame(500_000, [(0.5, 0.5)]), est, INFO, 0.0) == []
     (ev,) = tr.process_frame(nadir_frame(1_000_000, [(0.0, 0.5)]), est, INFO, 0.0)
     assert isinstance(ev, NewFireEvent) and (ev.track.track_id, ev.track.count) == (1, 5)

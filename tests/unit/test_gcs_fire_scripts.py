@@ -19,17 +19,17 @@ from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
 from autopilot.tools.demo import free_udp_port
 from gcs_scripts import fire_survey, fire_track, monitor, survey_plan
 from gcs_scripts.fire_reports import (
-    MergeText,
-    parse_merge_text,
     DetectionLog,
     FireText,
     FireUrl,
+    MergeText,
     distance_m,
     format_panel,
     format_table,
     offset_ne_m,
     parse_fire_text,
     parse_fire_url,
+    parse_merge_text,
     parse_photo_url,
     write_csv,
 )

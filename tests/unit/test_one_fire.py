@@ -12,6 +12,7 @@ merged half a second later) and seed 1 also announced the take-off pad's false a
 
 from __future__ import annotations
 
+import itertools
 from urllib.parse import parse_qs, urlsplit
 
 import pytest
@@ -29,7 +30,9 @@ BURNT_AREA_MARGIN_M = 15.0
 spread of the cells behind it."""
 
 
-def fly_demo(seed: int) -> tuple[Vehicle, list[tuple[float, str]], list[tuple[float, str, float, float]]]:
+def fly_demo(
+    seed: int,
+) -> tuple[Vehicle, list[tuple[float, str]], list[tuple[float, str, float, float]]]:
     """Fly the demo headless; (vehicle, fire STATUSTEXTs, fire reports (t, url, lat, lon))."""
     path = demo_scenario_path()
     scenario = load_scenario(path)
@@ -71,7 +74,7 @@ def test_the_demo_reports_exactly_one_fire(seed: int) -> None:
     assert all("merged" not in q for q in queries)
     # updates went out only after moves: at least two reports, none within 5 s of another
     times = [t for t, _, _, _ in reports]
-    assert len(times) >= 2 and all(b - a >= 5.0 - 1e-6 for a, b in zip(times, times[1:], strict=False))
+    assert len(times) >= 2 and all(b - a >= 5.0 - 1e-6 for a, b in itertools.pairwise(times))
     # every report lies on (or within the merge radius of) the true burnt area at its time
     fire = v.payload_sim.fire
     assert isinstance(fire, FireModel)

@@ -6,6 +6,7 @@ The stack's :class:`FirePayload` runs against the simulator's camera and gimbal
 from __future__ import annotations
 
 import ast
+import itertools
 import math
 from pathlib import Path
 
@@ -160,9 +161,11 @@ def test_a_moving_fire_is_reported_again_when_it_moved_more_than_its_uncertainty
     # updates at most every 5 s, each after a move larger than the uncertainty it carries
     times = [f.time_us / 1e6 for f in fires]
     assert len(times) >= 3 and round(times[0], 2) == 1.02
-    assert all(b - a >= 5.0 for a, b in zip(times, times[1:], strict=False))
-    for a, b in zip(fires, fires[1:], strict=False):
-        moved = math.hypot(b.track.recent_n_m - a.track.recent_n_m, b.track.recent_e_m - a.track.recent_e_m)
+    assert all(b - a >= 5.0 for a, b in itertools.pairwise(times))
+    for a, b in itertools.pairwise(fires):
+        moved = math.hypot(
+            b.track.recent_n_m - a.track.recent_n_m, b.track.recent_e_m - a.track.recent_e_m
+        )
         assert moved > b.uncertainty_m > 0.0
     assert fires[-1].track.recent_n_m > fires[0].track.recent_n_m + 8.0  # the row moves north
 
