@@ -89,6 +89,12 @@ class Flight:
     wall_s: float
     landed: bool
     ignition_s: float
+    announced: tuple[tuple[float, int], ...] | None = None
+    """(time s, id) of every "Fire N at ..." the vehicle sent (None: not recorded)."""
+    merge_log: tuple[tuple[float, int, tuple[int, ...]], ...] = ()
+    """(time s, survivor, merged ids) of every merge the ground station was told of."""
+    confirmed_ids: frozenset[int] | None = None
+    """Ids of the tracks confirmed at the end (None: count detections instead)."""
 
 
 def fly(
@@ -137,4 +143,7 @@ def fly(
         wall_s=wall,
         landed=v.landed_and_disarmed,
         ignition_s=ign,
+        announced=tuple(v.payload.tracker.announced),
+        merge_log=tuple(v.payload.tracker.merge_log),
+        confirmed_ids=frozenset(t.track_id for t in v.payload.tracker.confirmed_tracks),
     )

@@ -57,11 +57,29 @@ def first_detection_s(records: Sequence[ScoredDetection]) -> float:
     return min((r.time_s for r in records if not r.false_alarm), default=math.nan)
 
 
+def final_id(track_id: int, merge_log: Sequence[tuple[float, int, tuple[int, ...]]]) -> int:
+    """The id an announced track ended the flight as (through the tracker's merges)."""
+    into = {gone: keep for _, keep, ids in merge_log for gone in ids}
+    seen: set[int] = set()
+    while track_id in into and track_id not in seen:
+        seen.add(track_id)
+        track_id = into[track_id]
+    return track_id
+
+
 def first_confirmed_fire_s(
-    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
+    records: Sequence[ScoredDetection],
+    confirm_count: int = CONFIRM_COUNT,
+    announced: Sequence[tuple[float, int]] | None = None,
+    merge_log: Sequence[tuple[float, int, tuple[int, ...]]] = (),
 ) -> float:
-    """When the first track holding a real fire detection reached ``confirm_count``
-    detections: the time the vehicle reports "Fire N at ..." (NaN: never)."""
+    """When the vehicle first reported "Fire N at ..." for a track holding a real fire
+    detection (NaN: never). ``announced``: the tracker's (time, id) of each report; without
+    it, when a track reached ``confirm_count`` detections (the rule before tracks needed
+    several frames)."""
+    if announced is not None:
+        real = {r.track_id for r in records if not r.false_alarm}
+        return min((t for t, i in announced if final_id(i, merge_log) in real), default=math.nan)
     by_track: dict[int, list[ScoredDetection]] = {}
     for r in sorted(records, key=lambda r: r.time_s):
         by_track.setdefault(r.track_id, []).append(r)
@@ -80,18 +98,26 @@ class TrackCounts:
     false_alarms: int
     """Detections of no fire (sun-warmed ground)."""
     tracks: int
-    """Confirmed tracks (>= confirm_count detections) holding a real fire detection."""
+    """Confirmed tracks holding a real fire detection, at the end of the flight."""
     false_tracks: int
     """Confirmed tracks made only of false alarms: what the ground station wrongly hears."""
 
 
 def track_counts(
-    records: Sequence[ScoredDetection], confirm_count: int = CONFIRM_COUNT
+    records: Sequence[ScoredDetection],
+    confirm_count: int = CONFIRM_COUNT,
+    confirmed_ids: frozenset[int] | None = None,
 ) -> TrackCounts:
+    """Counts by final track id; a track is confirmed when the tracker said so
+    (``confirmed_ids``), or, without them, when it holds ``confirm_count`` detections."""
     by_track: dict[int, list[bool]] = {}
     for r in records:
         by_track.setdefault(r.track_id, []).append(r.false_alarm)
-    confirmed = [fa for fa in by_track.values() if len(fa) >= confirm_count]
+    confirmed = [
+        fa
+        for i, fa in by_track.items()
+        if (i in confirmed_ids if confirmed_ids is not None else len(fa) >= confirm_count)
+    ]
     false_tracks = sum(1 for fa in confirmed if all(fa))
     n_false = sum(1 for r in records if r.false_alarm)
     return TrackCounts(len(records) - n_false, n_false, len(confirmed) - false_tracks, false_tracks)

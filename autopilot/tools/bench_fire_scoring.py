@@ -60,6 +60,10 @@ class RunResult:
     wall_s: float
     log_dir: str | None = None
     report: str | None = None
+    fires_announced: int = 0
+    """"Fire N at ..." texts the vehicle sent (the ground station's count of fires)."""
+    merges_reported: int = 0
+    """Merge reports sent ("Fire 8 is Fire 4 ...")."""
 
     def to_json(self) -> dict[str, Any]:
         return json_safe(asdict(self))
@@ -79,8 +83,10 @@ def score_flight(
     err = g.error_m
     tk = takeoff_time_s(flight.log)
     t_det = first_detection_s(flight.records)
-    t_conf = first_confirmed_fire_s(flight.records)
-    counts = track_counts(flight.records)
+    t_conf = first_confirmed_fire_s(
+        flight.records, announced=flight.announced, merge_log=flight.merge_log
+    )
+    counts = track_counts(flight.records, confirmed_ids=flight.confirmed_ids)
     cov = achieved_coverage(flight.log, area)
     return RunResult(
         variant=variant,
@@ -106,6 +112,8 @@ def score_flight(
         coverage_planned=planned,
         sim_s=flight.sim_s,
         wall_s=flight.wall_s,
+        fires_announced=len(flight.announced or ()),
+        merges_reported=len(flight.merge_log),
     )
 
 
@@ -157,6 +165,8 @@ class VariantSummary:
     sim_s: float
     wall_s: float
     """Mean over runs."""
+    fires_announced_per_run: float = math.nan
+    merges_reported_per_run: float = math.nan
 
     def to_json(self) -> dict[str, Any]:
         return json_safe(asdict(self))
@@ -197,6 +207,8 @@ def summarize_variant(
         coverage_planned=mean([r.coverage_planned for r in runs]),
         sim_s=mean([r.sim_s for r in runs]),
         wall_s=mean([r.wall_s for r in runs]),
+        fires_announced_per_run=sum(r.fires_announced for r in runs) / k,
+        merges_reported_per_run=sum(r.merges_reported for r in runs) / k,
     )
 
 
@@ -219,6 +231,8 @@ def format_table(summaries: Sequence[VariantSummary]) -> str:
         ("confirmed fire tracks per run", lambda s: f(s.tracks_per_run)),
         ("false-alarm detections per run", lambda s: f(s.false_alarms_per_run)),
         ("false tracks per run", lambda s: f(s.false_tracks_per_run)),
+        ('"Fire N" reports sent per run', lambda s: f(s.fires_announced_per_run)),
+        ("merge reports sent per run", lambda s: f(s.merges_reported_per_run)),
         ("detection error mean, m", lambda s: f(s.error.mean_m, ".2f")),
         ("detection error median, m", lambda s: f(s.error.median_m, ".2f")),
         ("detection error p95, m", lambda s: f(s.error.p95_m, ".2f")),
