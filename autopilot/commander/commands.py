@@ -78,6 +78,9 @@ class CommandHandler:
     def __init__(self, commander: Commander) -> None:
         self._c = commander
         self.payload_commands = 0
+        self.path_check: Callable[[Vec3, Vec3], str | None] | None = None
+        """Why a straight path (NED start, end) is blocked by the map's obstacles, or None
+        (set by the composition root; DO_REPOSITION refuses such a path)."""
         self._table: dict[int, Handler] = {
             CMD_COMPONENT_ARM_DISARM: self._cmd_arm_disarm,
             CMD_NAV_TAKEOFF: self._cmd_takeoff,
@@ -230,6 +233,9 @@ class CommandHandler:
         lat_ok = -90.0 <= c._origin.to_geodetic(*target)[0] <= 90.0
         if not lat_ok:
             return reject("Reposition denied: invalid position", DENIED)
+        blocked = self.path_check(est.pos_ned_m, target) if self.path_check else None
+        if blocked is not None:
+            return reject(f"Reposition denied: {blocked}", DENIED)
         speed = req.params[0]
         c.tasks.goto_speed_m_s = speed if _finite(speed) and speed > 0.0 else NAN
         yaw = req.params[3]

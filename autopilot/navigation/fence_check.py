@@ -26,19 +26,30 @@ their sequence number, as the other upload checks name them.
 
 Circle exclusion zones are tested as the polygon circumscribing the circle and leg discs
 likewise, so the check errs on the side of refusing by at most 0.12 % of a radius.
+
+The navigation map's obstacles (buildings, canopy, ridges: footprints with a top) are solid
+below their top: an item within OBSTACLE_BERTH_M of a footprint lower than
+OBSTACLE_CLEARANCE_M above its top, or a leg whose height over the footprint (grown by
+OBSTACLE_BERTH_M) is, is refused naming the item and the obstacle. A leg's height goes
+linearly from its start item's to its end item's (the executor flies straight in 3-D); a
+leg from home flies at its end's height (the climb at home is vertical), a return leg at
+max(last height, RTL_RETURN_ALT) (Return climbs first). An obstacle leg is a 'leg'
+conflict: a detour around the footprint (:func:`obstacle_zones_for`) can fix it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import shapely
 from pymavlink.dialects.v20 import common as mavlink2
-from shapely.geometry import Point, Polygon
+from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from autopilot.lib.geodesy import GeoOrigin
+from autopilot.lib.obstacle_field import Obstacle
 from autopilot.msg.mission_item import MissionItem
 from autopilot.navigation.mission_validation import (
     DO_JUMP,
@@ -49,7 +60,7 @@ from autopilot.navigation.mission_validation import (
     NAV_WAYPOINT,
     NAV_WITH_POSITION,
 )
-from autopilot.navigation.zones import CIRCLE_QUAD_SEGS, Zone
+from autopilot.navigation.zones import CIRCLE_QUAD_SEGS, Zone, polygon_zone
 from autopilot.params.registry import ParamDef, ParamStore
 
 NE = tuple[float, float]
@@ -74,6 +85,90 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef("NAV_LOITER_RAD", 80.0, 25.0, 1000.0, "m",
              "Loiter radius of NAV_LOITER_UNLIM/TIME items whose param3 is 0 (fence check)"),
 )  # fmt: skip
+
+OBSTACLE_CLEARANCE_M = 2.0
+"""Height a path keeps above an obstacle's top (the vertical tracking error, with room)."""
+OBSTACLE_BERTH_M = 1.0
+"""Horizontal distance a path keeps from a footprint below its top. The path itself, not
+the items' acceptance discs: a leg may run along a wall (a reroute keeps PLN_MARGIN_M)."""
+
+
+@dataclass(frozen=True)
+class MapObstacle:
+    """An obstacle of the navigation map as the checks use it: footprint and top."""
+
+    name: str
+    kind: str
+    footprint: Polygon
+    """Shapely polygon in (north_m, east_m), prepared."""
+    top_m: float
+    """Above home's ground (the terrain under it plus its height)."""
+
+    @property
+    def label(self) -> str:
+        return f"{self.kind} '{self.name}'"
+
+
+def map_obstacles(
+    obstacles: Sequence[Obstacle], terrain_height_m: Callable[[float, float], float]
+) -> tuple[MapObstacle, ...]:
+    """The map's obstacles with their tops (base: the terrain at the first vertex, as the
+    map's line-of-sight field and the planner take it)."""
+    out = []
+    for o in obstacles:
+        fp = Polygon([(float(n), float(e)) for n, e in o.polygon_ne_m])
+        shapely.prepare(fp)
+        out.append(
+            MapObstacle(o.name, o.kind, fp, terrain_height_m(*o.polygon_ne_m[0]) + o.height_m)
+        )
+    return tuple(out)
+
+
+def _lowest_over(a: NE, b: NE, ha_m: float, hb_m: float, region: BaseGeometry) -> float | None:
+    """Lowest height of the straight path a -> b (heights linear along it) inside
+    ``region``, or None when the path does not meet it."""
+    if a == b:
+        return min(ha_m, hb_m) if shapely.intersects_xy(region, *a) else None
+    inter = LineString([a, b]).intersection(region)
+    if inter.is_empty:
+        return None
+    dn, de = b[0] - a[0], b[1] - a[1]
+    ll = dn * dn + de * de
+    low = math.inf
+    for n, e in shapely.get_coordinates(inter):
+        t = min(1.0, max(0.0, ((n - a[0]) * dn + (e - a[1]) * de) / ll))
+        low = min(low, ha_m + (hb_m - ha_m) * t)
+    return low
+
+
+def path_through_obstacle(
+    obstacles: Sequence[MapObstacle], start_ned_m: tuple[float, float, float],
+    end_ned_m: tuple[float, float, float], clearance_m: float = OBSTACLE_CLEARANCE_M,
+) -> str | None:  # fmt: skip
+    """Why the straight path between two NED points is not clear of the obstacles (it
+    passes over a footprint lower than ``clearance_m`` above the top), or None. For
+    DO_REPOSITION, which flies that straight line."""
+    a, b = (start_ned_m[0], start_ned_m[1]), (end_ned_m[0], end_ned_m[1])
+    ha, hb = -start_ned_m[2], -end_ned_m[2]
+    for ob in obstacles:
+        low = _lowest_over(a, b, ha, hb, ob.footprint)
+        if low is not None and low < ob.top_m + clearance_m:
+            return f"path passes through {ob.label} (top {ob.top_m:.0f} m) at {low:.0f} m"
+    return None
+
+
+def obstacle_zones_for(
+    result: FenceCheckResult, obstacles: Sequence[MapObstacle]
+) -> tuple[Zone, ...]:
+    """The obstacles a refused check names in its 'leg' conflicts, as exclusion zones the
+    planner routes around (source 'obstacle')."""
+    named = {b.zone for b in result.blocked_legs if b.kind == KIND_LEG}
+    return tuple(
+        polygon_zone(ob.label, tuple(ob.footprint.exterior.coords)[:-1], False, "obstacle")
+        for ob in obstacles
+        if ob.label in named
+    )
+
 
 _CIRCUMSCRIBE = 1.0 / math.cos(math.pi / (4 * CIRCLE_QUAD_SEGS))
 """Radius factor that makes a buffered polygon contain its circle."""
@@ -249,11 +344,13 @@ def check_mission(
     home_ne_m: NE,
     params: ParamStore,
     home_down_m: float = 0.0,
+    obstacles: Sequence[MapObstacle] = (),
 ) -> FenceCheckResult:
     """ACCEPTED, or DENIED with the first conflict named and every conflict listed.
 
     ``home_down_m`` is home's NED down coordinate (for AMSL item heights); ``params`` must
-    hold NAV_ACC_RAD, NAV_LOITER_RAD, GF_MAX_HOR_DIST and GF_MAX_VER_DIST.
+    hold NAV_ACC_RAD, NAV_LOITER_RAD, GF_MAX_HOR_DIST and GF_MAX_VER_DIST (and
+    RTL_RETURN_ALT when there are ``obstacles``; 0 if absent).
     """
     points, legs = flown_geometry(items, origin, home_ne_m, params, home_down_m)
     fences = _Fences(zones)
@@ -320,11 +417,60 @@ def check_mission(
             report(seq, f"{where}: {what} leaves {fences.incl_label}",
                    BlockedLeg(leg.from_seq, leg.to_seq, leg.a, leg.b,
                               fences.incl_label.strip("'"), KIND_INCLUSION, r))  # fmt: skip
+    if obstacles:
+        rtl_alt = params.get("RTL_RETURN_ALT") if "RTL_RETURN_ALT" in params else 0.0
+        for seq, text, conflict in _obstacle_conflicts(points, legs, obstacles, rtl_alt):
+            report(seq, text, conflict)
     if not blocked:
         return FenceCheckResult(ACCEPTED, "")
     order_of = {it.seq: i for i, it in enumerate(items)}
     first = min(texts, key=lambda t: (order_of.get(t[0], len(items)), t[1]))
     return FenceCheckResult(DENIED, first[2], tuple(blocked))
+
+
+def _obstacle_conflicts(
+    points: list[_Point], legs: list[_Leg], obstacles: Sequence[MapObstacle], rtl_alt_m: float
+) -> list[tuple[int, str, BlockedLeg]]:
+    """(item seq, text, conflict) for every item disc and leg below an obstacle's top."""
+    out: list[tuple[int, str, BlockedLeg]] = []
+    height = {pt.seq: pt.height_m for pt in points}
+    hits: set[tuple[int, str]] = set()
+    for pt in points:
+        h = 0.0 if math.isnan(pt.height_m) else pt.height_m
+        disc = _disc(pt.ne, OBSTACLE_BERTH_M)
+        for ob in obstacles:
+            if h >= ob.top_m + OBSTACLE_CLEARANCE_M or not ob.footprint.intersects(disc):
+                continue
+            hits.add((pt.seq, ob.label))
+            inside = shapely.contains_xy(ob.footprint, *pt.ne)
+            where = "inside" if inside else f"within {OBSTACLE_BERTH_M:.0f} m of"
+            text = (f"Mission item {pt.seq}: {where} {ob.label} (top {ob.top_m:.0f} m) "
+                    f"at {h:.0f} m")  # fmt: skip
+            out.append((pt.seq, text, BlockedLeg(pt.seq, pt.seq, pt.ne, pt.ne, ob.label,
+                                                 KIND_POINT, OBSTACLE_BERTH_M)))  # fmt: skip
+    for leg in legs:
+        ha = height.get(leg.from_seq, math.nan)
+        hb = height.get(leg.to_seq, math.nan) if leg.to_seq != HOME_SEQ else math.nan
+        if leg.to_seq == HOME_SEQ:  # Return climbs to RTL_RETURN_ALT first
+            ha = hb = max(0.0 if math.isnan(ha) else ha, rtl_alt_m)
+        ha = hb if math.isnan(ha) else ha
+        hb = ha if math.isnan(hb) else hb
+        if math.isnan(ha):
+            ha = hb = 0.0
+        r = OBSTACLE_BERTH_M
+        for ob in obstacles:
+            if (leg.from_seq, ob.label) in hits or (leg.to_seq, ob.label) in hits:
+                continue
+            if min(ha, hb) >= ob.top_m + OBSTACLE_CLEARANCE_M:
+                continue
+            low = _lowest_over(leg.a, leg.b, ha, hb, ob.footprint.buffer(r))
+            if low is None or low >= ob.top_m + OBSTACLE_CLEARANCE_M:
+                continue
+            text = (f"Mission item {leg.item_seq}: {leg.label} passes through {ob.label} "
+                    f"(top {ob.top_m:.0f} m) at {low:.0f} m")  # fmt: skip
+            out.append((leg.item_seq, text, BlockedLeg(leg.from_seq, leg.to_seq, leg.a, leg.b,
+                                                       ob.label, KIND_LEG, r)))  # fmt: skip
+    return out
 
 
 def check_position(zones: tuple[Zone, ...], ne_m: NE, what: str = "Vehicle") -> FenceCheckResult:
@@ -349,7 +495,11 @@ __all__ = [
     "PARAMS",
     "BlockedLeg",
     "FenceCheckResult",
+    "MapObstacle",
     "check_mission",
     "check_position",
     "flown_geometry",
+    "map_obstacles",
+    "obstacle_zones_for",
+    "path_through_obstacle",
 ]

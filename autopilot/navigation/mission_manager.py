@@ -9,9 +9,10 @@ commander's mission executor, :class:`ZonesChanged` for the geofence, ``StatusTe
 the links. Nothing here reads the vehicle: the home, the estimate's eph (:meth:`observe`),
 the parameters and the map's zones are handed in.
 
-A mission crossing a zone is refused with MAV_MISSION_DENIED naming the item and the zone,
-unless PLN_REROUTE = 1 and the planner finds a detour for every blocked leg: then it is
-accepted and flown rerouted. A fence stored later re-checks the mission in flight.
+A mission crossing a zone, or passing through one of the map's obstacles below its top,
+is refused with MAV_MISSION_DENIED naming the item and the zone or obstacle, unless
+PLN_REROUTE = 1 and the planner finds a detour for every blocked leg: then it is accepted
+and flown rerouted. A fence stored later re-checks the mission in flight.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from dataclasses import dataclass
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.commander_events import SEV_INFO, SEV_WARNING, StatusText
 from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MissionItem
-from autopilot.navigation.fence_check import check_mission
+from autopilot.navigation.fence_check import MapObstacle, check_mission, obstacle_zones_for
 from autopilot.navigation.mission_validation import validate_plan as validate_plan_items
 from autopilot.navigation.zones import Zone, zones_from_fence_items
 from autopilot.params.registry import ParamStore
@@ -73,8 +74,16 @@ MissionOutput = FlyMission | ClearMission | ZonesChanged | StatusText
 class MissionManager:
     """Owns the uploaded mission, the enforced zones and the plan cache of one vehicle."""
 
-    def __init__(self, home: GeoOrigin, params: ParamStore, map_zones: tuple[Zone, ...]) -> None:
+    def __init__(
+        self,
+        home: GeoOrigin,
+        params: ParamStore,
+        map_zones: tuple[Zone, ...],
+        obstacles: tuple[MapObstacle, ...] = (),
+    ) -> None:
         self.home = home
+        self.obstacles = obstacles
+        """The map's obstacles: a leg below a top is refused, or rerouted round it."""
         """The local frame's origin (mission items are converted about it)."""
         self.params = params
         self.map_zones = map_zones
@@ -173,7 +182,8 @@ class MissionManager:
 
     def _plan_uncached(self, items: Items, zones: tuple[Zone, ...], h: Vec3) -> Items | None:
         p = self.params
-        fc = check_mission(items, zones, self.home, (h[0], h[1]), p, h[2])
+        obstacles = self.obstacles
+        fc = check_mission(items, zones, self.home, (h[0], h[1]), p, h[2], obstacles)
         if fc.accepted:
             return None
         reroutable = all(b.kind == "leg" for b in fc.blocked_legs)
@@ -183,13 +193,14 @@ class MissionManager:
         from autopilot.navigation.planner import NoRouteError, reroute_mission, route_margin_m
 
         margin = route_margin_m(self._eph_m, p.get("PLN_MARGIN_M"), p.get("PLN_EPH_K"))
+        around = zones + obstacle_zones_for(fc, obstacles)  # the blocking obstacles too
         try:
             routed = reroute_mission(
-                items, zones, self.home, margin_m=margin, launch_ne=(h[0], h[1])
+                items, around, self.home, margin_m=margin, launch_ne=(h[0], h[1])
             )
         except NoRouteError as exc:
             raise MissionRefused(fc.result, f"{fc.text}; no detour: {exc}") from None
-        again = check_mission(routed, zones, self.home, (h[0], h[1]), p, h[2])
+        again = check_mission(routed, zones, self.home, (h[0], h[1]), p, h[2], obstacles)
         if not again.accepted:
             raise MissionRefused(fc.result, f"{fc.text}; detour blocked: {again.text}")
         return routed

@@ -17,6 +17,10 @@ from autopilot.lib.rotation import euler_from_quat
 
 if TYPE_CHECKING:
     from autopilot.sitl.vehicle import Vehicle
+    from sim.collision import Collision
+
+COLLISION_COLUMNS = "time_s,obstacle,kind,contact,n_m,e_m,d_m,speed_m_s"
+"""collisions.csv, written beside the log: one row per contact with an obstacle."""
 
 COLUMNS: tuple[str, ...] = (
     "time_s",
@@ -67,6 +71,8 @@ class FlightLog:
 
     def __init__(self) -> None:
         self.rows: list[tuple[float, ...]] = []
+        self.collisions: list[Collision] = []
+        """Contacts with obstacles, in order (the vehicle appends them as they happen)."""
 
     def append(self, now_us: int, v: Vehicle) -> None:
         s = v.plant
@@ -120,6 +126,12 @@ class FlightLog:
         np.savetxt(
             directory / "flight_log.csv", arr, delimiter=",", header=header, comments="", fmt="%.6g"
         )
+        with (directory / "collisions.csv").open("w") as f:
+            f.write(COLLISION_COLUMNS + "\n")
+            for c in self.collisions:
+                n, e, d = c.pos_ned_m
+                f.write(f"{c.time_us * 1e-6:.3f},{c.obstacle},{c.kind},{c.contact},"
+                        f"{n:.2f},{e:.2f},{d:.2f},{c.speed_m_s:.2f}\n")  # fmt: skip
         return path
 
 

@@ -57,6 +57,7 @@ from autopilot.msg.estimate import Estimate
 from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MissionItem
 from autopilot.msg.power import BatteryMonitorSample, EscStatus
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
+from autopilot.navigation.fence_check import map_obstacles, path_through_obstacle
 from autopilot.navigation.geofence import GeofenceMonitor
 from autopilot.navigation.mission_manager import (
     ClearMission,
@@ -80,6 +81,7 @@ from autopilot.sitl.payload_sim import PayloadSim
 from autopilot.sitl.telemetry_adapter import StackTelemetryView
 from autopilot.sitl.truth_override import TruthOverride
 from sim.battery_monitor import BatteryMonitor, BatteryMonitorParams
+from sim.collision import Collision, ObstacleContact
 from sim.esc_telemetry import EscTelemetry, EscTelemetryParams
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
 from sim.plant import PlantState, initial_state, stepper
@@ -191,6 +193,8 @@ class Vehicle:
         self.sensors = SensorSuite(config.sensors, config.home, np.random.default_rng(sensor_seed))
         scenario = config.run_scenario
         self.world = World(scenario)
+        self.obstacle_contact = ObstacleContact(scenario.obstacles, self.world.terrain_height_m)
+        """The plant's contact with the world's obstacles (roofs are ground, walls stop)."""
         self.gnss_receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
         self.plant: PlantState = initial_state(config.vehicle)
         self.duty: tuple[float, ...] = NO_DUTY
@@ -236,7 +240,10 @@ class Vehicle:
             scenario, self.gnss_receiver.constellation, config.gnss.elevation_mask_deg
         )
         """The stack's a-priori map (obstacles, zones, degraded areas, almanac)."""
-        self.mission_manager = MissionManager(config.home, self.params, self.nav_map.zones)
+        obstacles = map_obstacles(self.nav_map.obstacles, self.nav_map.field.terrain_height_m)
+        self.mission_manager = MissionManager(
+            config.home, self.params, self.nav_map.zones, obstacles
+        )
         """Upload checks, fence check and reroute: link -> manager -> commander."""
         self.geofence.set_zones(self.mission_manager.zones)
         self.payload_sim = PayloadSim(
@@ -251,6 +258,7 @@ class Vehicle:
         """The stack's payload. Its terrain is the navigation map's (the scenario's terrain
         as the a-priori map the vehicle carries: exact, and flat in the shipped scenarios)."""
         self.commander.attach_fire_payload(self.payload.tracker, self.payload.gimbal)
+        self.commander.commands.path_check = partial(path_through_obstacle, obstacles)
         self.vibration = VibrationMonitor(_FAST_DT_S)
         """The stack's vibration and clipping check on every IMU sample (VIBRATION)."""
         self._vib_push = self.vibration.push
@@ -323,7 +331,14 @@ class Vehicle:
         s = self.plant
         if self._wind_varies:
             self.wind_ned_m_s = self.wind_model.sample(s.pos_ned_m, s.vel_ned_m_s, now, _FAST_DT_S)
-        s = self._step(s, self.duty, _FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, 0.0)
+        contact = self.obstacle_contact
+        prev = s
+        s = self._step(
+            s, self.duty, _FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, contact.ground_d_m
+        )
+        s = contact.update(prev, s, now, _FAST_DT_S)
+        if contact.pending:
+            self._on_collisions(contact.take())
         self.plant = s
         sensors = self.sensors
         imu = sensors.imu(s, now)
@@ -364,6 +379,17 @@ class Vehicle:
         )
         # a disarm (or kill) between outer ticks stops the motors at once
         self.duty = duty if self.commander.armed else NO_DUTY
+
+    def _on_collisions(self, collisions: list[Collision]) -> None:
+        """The plant hit an obstacle: its rotors are struck (a side hit), the links hear of
+        it naming the obstacle, the log records it. The stack learns only from its sensors."""
+        for c in collisions:
+            self.failed_motor_mask |= c.struck_motor_mask
+            self.broadcast_statustext(
+                SEV_CRITICAL,
+                f"Collision with {c.kind} '{c.obstacle}' ({c.contact}, {c.speed_m_s:.1f} m/s)",
+            )
+            self.log.collisions.append(c)
 
     def _outer_loop(self, est: Estimate, now: int) -> None:
         was_armed = self.commander.armed
