@@ -17,8 +17,9 @@ Every first contact is a :class:`Collision` in :attr:`ObstacleContact.pending` f
 composition root to announce and log; nothing here knows the flight stack.
 
 Cost: a spatial hash of ``CELL_M`` cells over the footprints' bounding boxes, so a step
-far from every obstacle, or above all of them, is two comparisons and one dict lookup
-(~0.3 us); only a cell an obstacle covers tests its polygon. A step moves < 0.1 m at
+above every top is one comparison and one elsewhere a float key and a dict lookup (with
+the call, ~0.3 us with no obstacles and ~0.8 us among them, ~1-2 % of a tick); only a
+cell an obstacle covers tests its polygon. A step moves < 0.1 m at
 25 m/s, so testing the end position alone cannot tunnel through a footprint metres wide.
 """
 
@@ -88,7 +89,7 @@ class _Solid:
 class ObstacleContact:
     """Tests each plant state against the obstacles; holds the ground for the next step."""
 
-    __slots__ = ("_ceiling_m", "_cells", "_e0", "_inv", "_last", "_n0", "ground_d_m", "pending")
+    __slots__ = ("_cells", "_grid", "_last", "ground_d_m", "pending")
 
     def __init__(
         self,
@@ -103,26 +104,24 @@ class ObstacleContact:
         self.pending: list[Collision] = []
         """New contacts since the composition root last took them."""
         self._last: tuple[str, str, int] = ("", "", -REPEAT_AFTER_US)
-        self._inv = 1.0 / cell_m
-        self._cells: dict[tuple[int, int], tuple[_Solid, ...]] = {}
+        self._cells: dict[int, tuple[_Solid, ...]] = {}
+        """Cell index i * stride + j (i north, j east from the grid's corner) -> solids."""
+        self._grid = (0.0, 0.0, cell_m, 0, -math.inf)
+        """(n0, e0, cell, stride, ceiling): the grid's south-west corner, cell size, cells
+        per row and the highest top + CEILING_MARGIN_M, one tuple to unpack per step."""
         if not solids:
-            self._ceiling_m = -math.inf
-            self._n0 = self._e0 = 0.0
             return
-        self._ceiling_m = max(s.top_m for s in solids) + CEILING_MARGIN_M
-        self._n0 = min(s.nmin for s in solids)
-        self._e0 = min(s.emin for s in solids)
-        cells: dict[tuple[int, int], list[_Solid]] = {}
+        n0 = min(s.nmin for s in solids)
+        e0 = min(s.emin for s in solids)
+        stride = int((max(s.emax for s in solids) - e0) // cell_m) + 1
+        ceiling = max(s.top_m for s in solids) + CEILING_MARGIN_M
+        self._grid = (n0, e0, cell_m, stride, ceiling)
+        cells: dict[int, list[_Solid]] = {}
         for s in solids:
-            i0, i1 = self._index(s.nmin, self._n0), self._index(s.nmax, self._n0)
-            j0, j1 = self._index(s.emin, self._e0), self._index(s.emax, self._e0)
-            for i in range(i0, i1 + 1):
-                for j in range(j0, j1 + 1):
-                    cells.setdefault((i, j), []).append(s)
+            for i in range(int((s.nmin - n0) // cell_m), int((s.nmax - n0) // cell_m) + 1):
+                for j in range(int((s.emin - e0) // cell_m), int((s.emax - e0) // cell_m) + 1):
+                    cells.setdefault(i * stride + j, []).append(s)
         self._cells = {k: tuple(v) for k, v in cells.items()}
-
-    def _index(self, x_m: float, x0_m: float) -> int:
-        return int((x_m - x0_m) * self._inv)
 
     def update(self, prev: PlantState, s: PlantState, now_us: int, dt_s: float) -> PlantState:
         """The state after contact with any obstacle (``s`` itself when there is none);
@@ -130,17 +129,17 @@ class ObstacleContact:
         if s.on_ground and not prev.on_ground:
             s = _impact(prev, s, dt_s)
         n, e, d = s.pos_ned_m
-        up = -d
-        if up > self._ceiling_m:
+        n0, e0, size, stride, ceiling = self._grid
+        if -d > ceiling:
             self.ground_d_m = 0.0
             return s
-        inv = self._inv
-        # int() truncates toward zero: a point just outside the grid maps to a border
-        # cell, whose solids then reject it exactly (no contact is ever missed)
-        cell = self._cells.get((int((n - self._n0) * inv), int((e - self._e0) * inv)))
+        # a float key equals (and hashes as) the int one; a point off the grid maps to
+        # no cell or a wrong one, whose solids then reject it exactly: nothing is missed
+        cell = self._cells.get(((n - n0) // size) * stride + (e - e0) // size)
         if cell is None:
             self.ground_d_m = 0.0
             return s
+        up = -d
         ground = 0.0
         for solid in cell:
             if not solid.contains(n, e):
