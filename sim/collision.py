@@ -104,8 +104,9 @@ class ObstacleContact:
         self.pending: list[Collision] = []
         """New contacts since the composition root last took them."""
         self._last: tuple[str, str, int] = ("", "", -REPEAT_AFTER_US)
-        self._cells: dict[int, tuple[_Solid, ...]] = {}
-        """Cell index i * stride + j (i north, j east from the grid's corner) -> solids."""
+        self._cells: dict[float, tuple[_Solid, ...]] = {}
+        """Cell index i * stride + j (i north, j east from the grid's corner) -> solids; a
+        float key of the same value finds the same entry (equal values hash equal)."""
         self._grid = (0.0, 0.0, cell_m, 0, -math.inf)
         """(n0, e0, cell, stride, ceiling): the grid's south-west corner, cell size, cells
         per row and the highest top + CEILING_MARGIN_M, one tuple to unpack per step."""
@@ -116,7 +117,7 @@ class ObstacleContact:
         stride = int((max(s.emax for s in solids) - e0) // cell_m) + 1
         ceiling = max(s.top_m for s in solids) + CEILING_MARGIN_M
         self._grid = (n0, e0, cell_m, stride, ceiling)
-        cells: dict[int, list[_Solid]] = {}
+        cells: dict[float, list[_Solid]] = {}
         for s in solids:
             for i in range(int((s.nmin - n0) // cell_m), int((s.nmax - n0) // cell_m) + 1):
                 for j in range(int((s.emin - e0) // cell_m), int((s.emax - e0) // cell_m) + 1):
