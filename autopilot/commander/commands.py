@@ -97,6 +97,9 @@ class CommandHandler:
         self.ground_height_m: GroundHeight = flat_ground
         """The ground under a target (the navigation map's terrain; the composition root
         attaches it), so a target under the ground is refused."""
+        self.path_check: Callable[[Vec3, Vec3], str | None] | None = None
+        """Why a straight path (NED start, end) is blocked by the map's obstacles, or None
+        (set by the composition root; DO_REPOSITION refuses such a path)."""
         self._table: dict[int, Handler] = {
             CMD_COMPONENT_ARM_DISARM: self._cmd_arm_disarm,
             CMD_NAV_TAKEOFF: self._cmd_takeoff,
@@ -265,6 +268,9 @@ class CommandHandler:
         if reason is not None:
             return reject(reason)
         target = self._command_position(req, est, "Reposition")
+        blocked = self.path_check(est.pos_ned_m, target) if self.path_check else None
+        if blocked is not None:
+            return reject(f"Reposition denied: {blocked}", DENIED)
         speed = req.params[0]
         if math.isinf(speed):
             return reject(f"Reposition denied: speed {speed:g} invalid", DENIED)
