@@ -8,9 +8,14 @@ area's extra error; fewer than 4 satellites, an outage or jamming give no fix. F
 at ``rate_hz`` and are delivered ``latency_s`` after their measurement, as
 :class:`sim.sensors.GnssFix` so the receiver can replace the first simple GNSS model.
 
+The constellation is the scenario's (``[gnss] constellations``; by default GPS, Galileo,
+GLONASS and BeiDou, ~30 satellites above the mask in open sky) unless one is passed in.
+
 Cost: the satellites' directions change by ~0.01 degree per second, so the sky (az, el of
-every satellite, ~70 us with numpy) is recomputed once per ``sky_update_s``; a fix is then
-~10 rays against the world plus a 4x4 inverse (figures in docs/gnss_model.md).
+every satellite, ~100 us with numpy for 103 satellites) is recomputed once per
+``sky_update_s`` into a :class:`SkySnapshot`; a fix then tests only the satellites above
+the mask against the world and reuses the snapshot's DOP while the set seen is unchanged
+(figures in docs/gnss_model.md).
 
 The satellite geometry (sky view past obstacles, DOP) is :mod:`autopilot.lib.gnss_geometry`,
 shared with the flight stack's HDOP prediction; its names are re-exported here.
@@ -26,9 +31,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from autopilot.lib.gnss_geometry import Dop, SatelliteInfo, Sky, dop, hdop_grid, map_grid, sky_view
+from autopilot.lib.gnss_geometry import (
+    Dop,
+    SatelliteInfo,
+    Sky,
+    SkySnapshot,
+    dop,
+    hdop_grid,
+    map_grid,
+    sky_view,
+)
 from autopilot.msg.sensors import GPS_FIX_TYPE_3D_FIX, GPS_FIX_TYPE_NO_FIX, GnssFix
-from sim.gnss_constellation import Constellation, gps_constellation
+from sim.gnss_constellation import Constellation, constellation_for
 from sim.world import World
 
 if TYPE_CHECKING:
@@ -118,13 +132,17 @@ class GnssReceiver:
     ) -> None:
         self.params = params
         self.world = world
-        self.constellation = constellation if constellation is not None else gps_constellation()
+        self.constellation = (
+            constellation
+            if constellation is not None
+            else constellation_for(world.scenario.gnss_constellations)
+        )
         self._rng = rng
         self._mask_rad = math.radians(params.elevation_mask_deg)
         self._period_us = round(1e6 / params.rate_hz)
         self._latency_us = round(params.latency_s * 1e6)
         self._sky_period_us = round(params.sky_update_s * 1e6)
-        self._sky: list[tuple[int, float, float]] = []
+        self._snapshot = SkySnapshot(())
         self._sky_until_us: int | None = None
         self._next_us: int | None = None
         self._pending: deque[GnssFix] = deque()
@@ -173,20 +191,28 @@ class GnssReceiver:
         return fix
 
     # one measurement ------------------------------------------------------------------------
-    def sky(self, pos_ned_m: Vec3, time_us: int) -> list[tuple[int, float, float]]:
+    def sky(self, pos_ned_m: Vec3, time_us: int) -> tuple[tuple[int, float, float], ...]:
         """Satellites above the mask (cached for ``sky_update_s``)."""
+        return self.snapshot(pos_ned_m, time_us).sky
+
+    def snapshot(self, pos_ned_m: Vec3, time_us: int) -> SkySnapshot:
+        """The sky above the mask and its cached views (recomputed every ``sky_update_s``)."""
         until = self._sky_until_us
         if until is None or time_us >= until or time_us < until - self._sky_period_us:
             lat, lon, alt = self.world.origin.to_geodetic(*pos_ned_m)
             az, el = self.constellation.az_el(lat, lon, alt, time_us * 1e-6)
             m = self._mask_rad
-            self._sky = [
-                (p, a, e)
-                for p, a, e in zip(self.constellation.prns, az.tolist(), el.tolist(), strict=True)
-                if e > m
-            ]
+            self._snapshot = SkySnapshot(
+                [
+                    (p, a, e)
+                    for p, a, e in zip(
+                        self.constellation.prns, az.tolist(), el.tolist(), strict=True
+                    )
+                    if e > m
+                ]
+            )
             self._sky_until_us = time_us + self._sky_period_us
-        return self._sky
+        return self._snapshot
 
     def measure(self, pos_ned_m: Vec3, vel_ned_m_s: Vec3, time_us: int) -> GnssFix:
         """The fix the receiver computes for a true position / velocity at ``time_us``."""
@@ -217,10 +243,11 @@ class GnssReceiver:
             self.tracked = ()
             self.last_dop = None
             return self._no_fix(time_us, 0)
-        tracked = sky_view(world, self.sky(pos_ned_m, time_us), pos_ned_m)
-        self.tracked = tuple(tracked)
+        snap = self.snapshot(pos_ned_m, time_us)
+        tracked = snap.view(world, pos_ned_m)
+        self.tracked = tracked
         used = len(tracked)
-        g = dop([(s.az_rad, s.el_rad) for s in tracked]) if used >= 4 else None
+        g = snap.dop_of(tracked) if used >= 4 else None
         self.last_dop = g
         if g is None or g.pdop > sp.max_pdop:
             return self._no_fix(time_us, used)
@@ -292,13 +319,18 @@ def hdop_map(
     mask_deg: float = 10.0,
     constellation: Constellation | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Predicted HDOP and satellite count on a square grid about home at sim time ``t_s``.
+    """Predicted HDOP and satellite count on a square grid about home at sim time ``t_s``
+    (the constellation is the scenario's unless one is given).
 
     Rows run south to north (row i at north = -extent + i step), columns west to east; the
     antenna is ``height_agl_m`` above the terrain. HDOP is NaN where fewer than 4
     satellites are seen. The sky is computed once at home: across a few kilometres the
     satellites' directions differ by less than 0.01 degree."""
-    c = constellation if constellation is not None else gps_constellation()
+    c = (
+        constellation
+        if constellation is not None
+        else constellation_for(world.scenario.gnss_constellations)
+    )
     o = world.origin
     sky = c.visible_satellites(o.lat_deg, o.lon_deg, o.alt_m, t_s, mask_deg)
     return hdop_grid(world, sky, map_grid(extent_m, step_m), height_agl_m)

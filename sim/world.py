@@ -57,18 +57,27 @@ __all__ = [
     "TerrainGrid",
     "Wind",
     "World",
+    "GNSS_SYSTEMS",
     "default_scenario",
     "distance_to_polygon_m",
     "load_scenario",
     "map_grid",
     "point_in_polygon",
+    "resolve_scenario",
     "scenario_from_mapping",
+    "shipped_scenario_names",
 ]
 
 Point = tuple[float, float]
 """(north, east) metres about home."""
 Polygon = tuple[Point, ...]
 Vec3 = tuple[float, float, float]
+
+GNSS_SYSTEMS = ("gps", "galileo", "glonass", "beidou")
+"""Constellations a scenario's ``[gnss] constellations`` may list; the default is all four,
+a modern multi-constellation receiver (u-blox M9/F9). ``["gps"]`` is the GPS-only receiver."""
+DEFAULT_SCENARIO = "open_field"
+"""The shipped scenario flown without ``--scenario``: open sky, as PX4 SITL's empty world."""
 
 TURBULENCE_W20_M_S = {"none": 0.0, "light": 7.7, "moderate": 15.4, "severe": 23.1}
 """MIL-F-8785C low-altitude turbulence: wind speed at 20 ft, W20 = 15 / 30 / 45 kn."""
@@ -137,9 +146,11 @@ class Scenario:
     wind: Wind
     seed: int
     fire: FireSpec | None = None
+    """The ``[fire]`` table (sim/fire_scenario.py), None when the scenario has no fire."""
     geofences: tuple[NoFlyZone, ...] = ()
     """``[[geofences]]``: inclusion or exclusion fences enforced like an uploaded fence."""
-    """The ``[fire]`` table (sim/fire_scenario.py), None when the scenario has no fire."""
+    gnss_constellations: tuple[str, ...] = GNSS_SYSTEMS
+    """``[gnss] constellations``: the systems the receiver tracks (names of GNSS_SYSTEMS)."""
 
 
 # --- geometry helpers (load-time validation) -------------------------------------------
@@ -406,6 +417,23 @@ def _wind(t: _Fields) -> Wind:
     return Wind(speed, from_deg, turb, gust, interval)
 
 
+def _gnss(t: _Fields) -> tuple[str, ...]:
+    raw = t.get("constellations")
+    if raw is None:
+        t.done()
+        return GNSS_SYSTEMS
+    key = t.name("constellations")
+    if not isinstance(raw, list) or not raw:
+        raise ScenarioError(f"{key}: expected a non-empty list of {', '.join(GNSS_SYSTEMS)}")
+    for v in raw:
+        if v not in GNSS_SYSTEMS:
+            raise ScenarioError(f"{key}: {v!r} is not one of {', '.join(GNSS_SYSTEMS)}")
+    if len(set(raw)) != len(raw):
+        raise ScenarioError(f"{key}: lists a constellation twice")
+    t.done()
+    return tuple(sorted(raw, key=GNSS_SYSTEMS.index))
+
+
 def scenario_from_mapping(data: dict[str, Any]) -> Scenario:
     """Validate a mapping as read from TOML (see docs/gnss_model.md for the fields)."""
     top = _Fields(data, "")
@@ -428,13 +456,14 @@ def scenario_from_mapping(data: dict[str, Any]) -> Scenario:
     )
     deg = tuple(_degraded(t, home, i) for i, t in enumerate(top.table_list("gps_degraded")))
     wind = _wind(_Fields(top.get("wind") or {}, "wind"))
+    gnss = _gnss(_Fields(top.get("gnss") or {}, "gnss"))
     fire = None
     if top.has("fire"):
         from sim.fire_scenario import fire_spec_from_table  # imports this module: load late
 
         fire = fire_spec_from_table(_Fields(top.get("fire"), "fire"), home)
     top.done()
-    return Scenario(name, home, terrain, obstacles, nfz, deg, wind, seed, fire, fences)
+    return Scenario(name, home, terrain, obstacles, nfz, deg, wind, seed, fire, fences, gnss)
 
 
 def _parse(text: str, where: str) -> Scenario:
@@ -445,8 +474,35 @@ def _parse(text: str, where: str) -> Scenario:
     return scenario_from_mapping(data)
 
 
+def shipped_scenario_names() -> tuple[str, ...]:
+    """Names of the scenarios shipped in sim/scenarios (file stems), sorted."""
+    files = resources.files("sim.scenarios").iterdir()
+    return tuple(sorted(f.name[:-5] for f in files if f.name.endswith(".toml")))
+
+
+def resolve_scenario(spec: Path | str) -> Path:
+    """The file a ``--scenario`` value means: an existing file, else a shipped scenario's
+    name (``urban``, ``fire_survey``, ...). A bare word that is neither raises
+    :class:`ScenarioError` listing the shipped names; a path (with a directory or a
+    suffix) is returned as given, so that reading it reports what is wrong with it."""
+    p = Path(spec)
+    if p.is_file():
+        return p
+    text = str(spec)
+    names = shipped_scenario_names()
+    if text in names:
+        return Path(str(resources.files("sim.scenarios").joinpath(f"{text}.toml")))
+    if p.suffix or len(p.parts) > 1 or "/" in text or "\\" in text:
+        return p
+    raise ScenarioError(
+        f"no scenario file or shipped scenario named {text!r} (shipped: {', '.join(names)})"
+    )
+
+
 def load_scenario(path: Path | str) -> Scenario:
-    """Read and validate a scenario TOML file; any problem raises :class:`ScenarioError`."""
+    """Read and validate a scenario TOML file, or a shipped scenario given by name (see
+    :func:`resolve_scenario`); any problem raises :class:`ScenarioError`."""
+    path = resolve_scenario(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as e:
@@ -457,6 +513,5 @@ def load_scenario(path: Path | str) -> Scenario:
 
 
 def default_scenario() -> Scenario:
-    """The scenario shipped with the package (sim/scenarios/default.toml)."""
-    text = resources.files("sim.scenarios").joinpath("default.toml").read_text(encoding="utf-8")
-    return _parse(text, "sim/scenarios/default.toml")
+    """The scenario flown without ``--scenario``: the shipped open field (DEFAULT_SCENARIO)."""
+    return load_scenario(DEFAULT_SCENARIO)

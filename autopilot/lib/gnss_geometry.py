@@ -118,6 +118,14 @@ def dop(directions: Sequence[tuple[float, float]]) -> Dop | None:
     )
 
 
+def _clear_info(prn: int, az: float, el: float) -> SatelliteInfo:
+    return SatelliteInfo(prn, az, el, 33.0 + 15.0 * math.sin(el), False)
+
+
+def _canopy_info(prn: int, az: float, el: float) -> SatelliteInfo:
+    return SatelliteInfo(prn, az, el, 23.0 + 15.0 * math.sin(el), True)
+
+
 def sky_view(world: ObstacleField, sky: Sky, p_ned: Vec3) -> list[SatelliteInfo]:
     """The satellites of ``sky`` whose line of sight from ``p_ned`` is not blocked."""
     out: list[SatelliteInfo] = []
@@ -125,10 +133,60 @@ def sky_view(world: ObstacleField, sky: Sky, p_ned: Vec3) -> list[SatelliteInfo]
     for prn, az, el in sky:
         los = ray(p_ned, az, el)
         if los == LOS_CLEAR:
-            out.append(SatelliteInfo(prn, az, el, 33.0 + 15.0 * math.sin(el), False))
+            out.append(_clear_info(prn, az, el))
         elif los == LOS_ATTENUATED:
-            out.append(SatelliteInfo(prn, az, el, 23.0 + 15.0 * math.sin(el), True))
+            out.append(_canopy_info(prn, az, el))
     return out
+
+
+class SkySnapshot:
+    """One sky (the satellites above the mask, recomputed about once a second) with what
+    every fix until the next update would otherwise redo: each satellite's clear and
+    through-canopy :class:`SatelliteInfo`, and the DOP of the whole sky and of the last
+    set seen. With ~30 satellites of four constellations a fix in open sky then costs
+    the ray tests only; :meth:`view` and :meth:`dop_of` equal :func:`sky_view` and
+    :func:`dop` exactly (the same objects' values, the same arithmetic)."""
+
+    __slots__ = ("_all", "_all_done", "_all_dop", "_last", "_last_dop", "_rows", "sky")
+
+    def __init__(self, sky: Sky) -> None:
+        self.sky = tuple(sky)
+        self._rows = tuple(
+            (prn, az, el, _clear_info(prn, az, el), _canopy_info(prn, az, el))
+            for prn, az, el in self.sky
+        )
+        self._all = tuple(r[3] for r in self._rows)
+        self._all_dop: Dop | None = None
+        self._all_done = False
+        self._last: tuple[SatelliteInfo, ...] | None = None
+        self._last_dop: Dop | None = None
+
+    def view(self, world: ObstacleField, p_ned: Vec3) -> tuple[SatelliteInfo, ...]:
+        """The satellites whose line of sight from ``p_ned`` is not blocked (in sky order)."""
+        ray = world.ray_obstruction
+        out: list[SatelliteInfo] = []
+        clear = 0
+        for prn, az, el, c_info, a_info in self._rows:
+            los = ray(p_ned, az, el)
+            if los == LOS_CLEAR:
+                out.append(c_info)
+                clear += 1
+            elif los == LOS_ATTENUATED:
+                out.append(a_info)
+        return self._all if clear == len(self._rows) else tuple(out)
+
+    def dop_of(self, seen: tuple[SatelliteInfo, ...]) -> Dop | None:
+        """:func:`dop` of ``seen`` (a result of :meth:`view`), cached for the whole sky and
+        for the last set: the set changes only when the antenna crosses a shadow's edge."""
+        if seen is self._all:
+            if not self._all_done:
+                self._all_dop = dop([(s.az_rad, s.el_rad) for s in seen])
+                self._all_done = True
+            return self._all_dop
+        if seen != self._last:
+            self._last = seen
+            self._last_dop = dop([(s.az_rad, s.el_rad) for s in seen])
+        return self._last_dop
 
 
 def map_grid(extent_m: float, step_m: float) -> Sequence[float]:

@@ -52,8 +52,9 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
         "--scenario",
         type=Path,
         default=None,
-        help="world TOML: obstacles, GPS-degraded areas, wind, seed (default: the shipped "
-        "sim/scenarios/default.toml; fields in docs/gnss_model.md)",
+        help="world: a shipped scenario's name (open_field, urban, fire_survey) or a TOML "
+        "file of obstacles, GPS-degraded areas, wind, seed, receiver (default: open_field, an "
+        "open field with a four-constellation receiver; fields in docs/gnss_model.md)",
     )
     p.add_argument("--speedup", default="1", help="1 (real time), N, or max (lockstep)")
     p.add_argument("--instance", type=int, default=0, help="instance i: sysid 1+i, ports +i")
@@ -169,15 +170,17 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from autopilot.sitl.airframe import load_vehicle_file
     from autopilot.sitl.vehicle import Vehicle, VehicleConfig
     from sim.vehicle_params import DEFAULT_VEHICLE
-    from sim.world import ScenarioError, default_scenario, load_scenario
+    from sim.world import ScenarioError, default_scenario, load_scenario, resolve_scenario
 
+    scenario_path: Path | None = None
     if args.scenario is None:
         scenario = default_scenario()
-    elif not args.scenario.is_file():
-        raise ConfigError(f"--scenario: no such file {args.scenario}")
     else:
         try:
-            scenario = load_scenario(args.scenario)
+            scenario_path = resolve_scenario(args.scenario)  # a shipped name or a file
+            if not scenario_path.is_file():
+                raise ConfigError(f"--scenario: no such file {args.scenario}")
+            scenario = load_scenario(scenario_path)
         except ScenarioError as exc:
             raise ConfigError(f"--scenario: {exc}") from None
     home = _parse_home(args.home) if args.home else scenario.home
@@ -209,7 +212,7 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         seed=args.seed,
         auto_start=args.auto_start,
         scenario=scenario,
-        scenario_path=args.scenario,
+        scenario_path=scenario_path,
     )
     vehicle = Vehicle(cfg, store)
     if args.mission is not None:

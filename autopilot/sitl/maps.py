@@ -10,7 +10,7 @@ from __future__ import annotations
 from autopilot.lib.gnss_orbits import Almanac, Constellation
 from autopilot.navigation.nav_map import NavMap
 from autopilot.navigation.zones import zones_from_scenario
-from sim.gnss_constellation import gps_constellation
+from sim.gnss_constellation import constellation_for
 from sim.world import Scenario
 
 DEFAULT_MASK_DEG = 10.0
@@ -23,8 +23,13 @@ def nav_map_from_scenario(
     mask_deg: float = DEFAULT_MASK_DEG,
 ) -> NavMap:
     """The map of ``scenario`` about its home; the almanac is ``constellation``'s (the
-    simulated receiver's; GPS by default) with its elevation mask ``mask_deg``."""
-    c = constellation if constellation is not None else gps_constellation()
+    simulated receiver's; by default the scenario's ``[gnss] constellations``) with its
+    elevation mask ``mask_deg``."""
+    c = (
+        constellation
+        if constellation is not None
+        else constellation_for(scenario.gnss_constellations)
+    )
     return NavMap(
         home=scenario.home,
         obstacles=scenario.obstacles,

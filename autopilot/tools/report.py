@@ -36,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario",
         type=Path,
         default=None,
-        help="scenario TOML to draw (default: the one run.json names)",
+        help="scenario to draw: a shipped scenario's name (open_field, urban, fire_survey) "
+        "or a TOML file (default: the one run.json names)",
     )
     parser.add_argument(
         "--animation",
@@ -88,6 +89,7 @@ def write_report(
     from autopilot.tools.report_html import write_html
     from autopilot.tools.report_inputs import ReportInputs, load_inputs
     from autopilot.tools.report_summary import summarize
+    from sim.world import ScenarioError, resolve_scenario
 
     if animation not in ANIMATION_FORMATS:
         raise ConfigError(
@@ -97,8 +99,13 @@ def write_report(
         raise ConfigError("--animation: mp4 needs ffmpeg, which is not installed (use gif)")
     if max_frames < 2:
         raise ConfigError(f"--max-frames: {max_frames} must be >= 2")
-    if scenario is not None and not scenario.is_file():
-        raise ConfigError(f"--scenario: no such file {scenario}")
+    if scenario is not None:
+        try:
+            scenario = resolve_scenario(scenario)  # a shipped name or a file
+        except ScenarioError as exc:
+            raise ConfigError(f"--scenario: {exc}") from None
+        if not scenario.is_file():
+            raise ConfigError(f"--scenario: no such file {scenario}")
     inputs = load_inputs(log_dir, scenario)
     out = out_dir if out_dir is not None else log_dir / REPORT_DIR
     try:

@@ -46,7 +46,7 @@ from autopilot.navigation.zones import (
 )
 from autopilot.sitl.maps import nav_map_from_scenario
 from autopilot.sitl.qgc_plan import PlanError, load_plan, save_plan
-from sim.world import Scenario, ScenarioError, default_scenario, load_scenario
+from sim.world import Scenario, ScenarioError, default_scenario, load_scenario, resolve_scenario
 
 _DEFAULTS = {p.name: p.default for p in PARAMS}
 DEFAULT_ALT_M = 15.0
@@ -66,7 +66,8 @@ def add_route_arguments(p: argparse.ArgumentParser) -> None:
         "--scenario",
         type=Path,
         default=None,
-        help="world TOML (default: the shipped sim/scenarios/default.toml)",
+        help="world: a shipped scenario's name (open_field, urban, fire_survey) or a TOML "
+        "file (default: open_field)",
     )
     p.add_argument("--start", default=None, metavar="N,E", help="start, metres north,east of home")
     p.add_argument("--goal", default=None, metavar="N,E", help="goal, metres north,east of home")
@@ -172,9 +173,9 @@ def _check_range(value: float, flag: str, lo: float, hi: float, *, open_lo: bool
 def _scenario(path: Path | None) -> Scenario:
     if path is None:
         return default_scenario()
-    if not path.is_file():
-        raise ConfigError(f"--scenario: no such file {path}")
     try:
+        if not resolve_scenario(path).is_file():
+            raise ConfigError(f"--scenario: no such file {path}")
         return load_scenario(path)
     except ScenarioError as exc:
         raise ConfigError(f"--scenario: {exc}") from None

@@ -36,7 +36,7 @@ from autopilot.navigation.zones import (
 from autopilot.params.registry import ParamStore
 from autopilot.sitl.qgc_plan import save_plan
 from autopilot.tools import survey_patterns as sp
-from sim.world import Scenario, ScenarioError, default_scenario, load_scenario
+from sim.world import Scenario, ScenarioError, default_scenario, load_scenario, resolve_scenario
 
 PATTERNS = ("lawnmower", "expanding-square", "helix", "expanding-helix", "perimeter")
 FRAME_MISSION = 2
@@ -59,7 +59,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     area.add_argument("--detections", default=None, help="perimeter: fire detections N,E;...")
     area.add_argument("--fire-buffer", type=float, default=5.0, help="m around the detections")
-    p.add_argument("--scenario", type=Path, default=None, help="world TOML: home, no-fly zones")
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="world (home, no-fly zones): a shipped scenario's name (open_field, urban, "
+        "fire_survey) or a TOML file (default: open_field)",
+    )
     p.add_argument(
         "--no-zones",
         action="store_true",
@@ -160,9 +166,9 @@ def area_polygon(pts: Sequence[tuple[float, float]], flag: str) -> Polygon:
 def _scenario(args: argparse.Namespace) -> Scenario:
     if args.scenario is None:
         return default_scenario()
-    if not Path(args.scenario).is_file():
-        raise ConfigError(f"--scenario: no such file {args.scenario}")
     try:
+        if not resolve_scenario(args.scenario).is_file():
+            raise ConfigError(f"--scenario: no such file {args.scenario}")
         return load_scenario(args.scenario)
     except ScenarioError as exc:
         raise ConfigError(f"--scenario: {exc}") from None

@@ -51,5 +51,5 @@ def test_two_runs_with_the_same_seed_log_identical_arrays(tmp_path: Path) -> Non
     # run.json tells the flight report which world and seed the run used
     meta = json.loads((tmp_path / "a" / "log" / "run.json").read_text())
     assert meta["seed"] == 7 and meta["scenario_path"] is None
-    assert meta["scenario_name"] == "zurich-default"
+    assert meta["scenario_name"] == "open-field"  # the default world (open_field.toml)
     assert meta["sim_time_s"] >= 30.0

@@ -335,7 +335,8 @@ def test_default_fire_scenario() -> None:
 
 
 def test_scenarios_without_fire_have_none() -> None:
-    assert load_scenario(FIRE_SURVEY.with_name("default.toml")).fire is None
+    assert load_scenario(FIRE_SURVEY.with_name("urban.toml")).fire is None
+    assert load_scenario(FIRE_SURVEY.with_name("open_field.toml")).fire is None
 
 
 def _fire_data() -> dict[str, Any]:

@@ -27,6 +27,7 @@ from sim.gnss_constellation import (
     galileo_constellation,
     geodetic_to_ecef,
     gps_constellation,
+    multi_constellation,
 )
 from sim.gnss_receiver import (
     NO_FIX_DOP,
@@ -38,7 +39,7 @@ from sim.gnss_receiver import (
 )
 from sim.plant import initial_state
 from sim.vehicle_params import DEFAULT_VEHICLE
-from sim.world import World, default_scenario, scenario_from_mapping
+from sim.world import World, load_scenario, scenario_from_mapping
 
 HOME = PX4_SITL_HOME
 GPS = gps_constellation()
@@ -62,8 +63,11 @@ OPEN = world_of()
 TOWER = {"kind": "building", "height_m": 50.0, "polygon_ne_m": box(-30, 30, 0, 60)}
 
 
-def receiver(world: World, seed: int = 1, **kw: Any) -> GnssReceiver:
-    return GnssReceiver(replace(RP, **kw), world, np.random.default_rng(seed))
+def receiver(
+    world: World, seed: int = 1, constellation: Constellation | None = None, **kw: Any
+) -> GnssReceiver:
+    """The receiver of ``world``'s scenario (four constellations unless it says GPS)."""
+    return GnssReceiver(replace(RP, **kw), world, np.random.default_rng(seed), constellation)
 
 
 # --- constellation -------------------------------------------------------------------------
@@ -283,9 +287,14 @@ def test_open_sky_fix_sees_every_satellite_above_the_mask_and_eph_is_uere_x_hdop
     t_us = 7_200_000_000  # 2 h
     fix = rx.measure((0.0, 0.0, -2.0), (0.0, 0.0, 0.0), t_us)
     lat, lon, alt = HOME.to_geodetic(0.0, 0.0, -2.0)
-    expected = GPS.visible_satellites(lat, lon, alt, t_us * 1e-6, RP.elevation_mask_deg)
+    expected = rx.constellation.visible_satellites(
+        lat, lon, alt, t_us * 1e-6, RP.elevation_mask_deg
+    )
     assert fix.fix_type == GPS_FIX_TYPE_3D_FIX
-    assert fix.satellites == len(expected) >= 6
+    # the default receiver tracks GPS + Galileo + GLONASS + BeiDou: at 2 h from Zurich
+    # 10 GPS + 6 Galileo + 7 GLONASS + 7 BeiDou = 30 above 10 degrees (GPS alone: 10)
+    assert len(rx.constellation.prns) == 31 + 24 + 24 + 24
+    assert fix.satellites == len(expected) >= 16
     g = dop([(a, e) for _, a, e in expected])
     assert g is not None
     assert fix.hdop == pytest.approx(g.hdop)
@@ -297,10 +306,12 @@ def test_open_sky_fix_sees_every_satellite_above_the_mask_and_eph_is_uere_x_hdop
 def test_satellite_count_drops_beside_a_tall_obstacle_and_recovers_in_the_open() -> None:
     # the issue's required test: walk at 2 m height along n = 0 from e = -200 toward the
     # tower's west face (e = 0), stop 2 m short, and walk back out. The face hides the
-    # whole eastern half of the sky below atan(48 / 2) = 87.6 deg.
+    # whole eastern half of the sky below atan(48 / 2) = 87.6 deg (all but satellites
+    # within atan(2 / 30) = 3.8 deg of north or south, which pass beside the 60 m face: the
+    # GPS sky of these hours has none there).
     w = world_of(TOWER)
     for hour in (0, 5, 11, 17):
-        rx = receiver(w)
+        rx = receiver(w, constellation=GPS)
         t0 = hour * 3_600_000_000
         counts: dict[float, int] = {}
         for k, e in enumerate([-200.0, -100.0, -50.0, -20.0, -2.0, -20.0, -50.0, -200.0]):
@@ -310,7 +321,7 @@ def test_satellite_count_drops_beside_a_tall_obstacle_and_recovers_in_the_open()
                 assert fix.satellites == counts[e]
         open_sky = counts[-200.0]
         lat, lon, alt = HOME.to_geodetic(0.0, -200.0, -2.0)
-        sky = GPS.visible_satellites(lat, lon, alt, t0 * 1e-6, 10.0)
+        sky = rx.constellation.visible_satellites(lat, lon, alt, t0 * 1e-6, 10.0)
         east_half = sum(1 for _, az, _ in sky if 0.0 < az < math.pi)
         assert open_sky == len(sky)
         assert counts[-2.0] <= open_sky - east_half  # at the wall: the east is gone
@@ -435,7 +446,7 @@ def test_rate_latency_and_the_plant_state_entry_point() -> None:
 
 
 def test_same_seed_same_fixes_and_different_seed_different() -> None:
-    w = World(default_scenario())
+    w = World(load_scenario("urban"))  # through the canyon street
     path = [(float(k), 150.0 - k, -10.0) for k in range(0, 300, 3)]
 
     def run(seed: int) -> list[GnssFix]:
@@ -455,7 +466,10 @@ def test_bad_params_are_refused() -> None:
 
 
 def test_one_fix_costs_well_under_300_us() -> None:
-    rx = GnssReceiver(RP, World(default_scenario()), np.random.default_rng(0))
+    # the worst case: the urban scenario's buildings seen by the four-constellation receiver
+    rx = GnssReceiver(
+        RP, World(load_scenario("urban")), np.random.default_rng(0), multi_constellation()
+    )
     points = [(0.0, 0.0, -2.0), (55.0, -35.0, -2.0), (50.0, 150.0, -5.0), (0.0, -300.0, -2.0)]
     best = math.inf
     for _ in range(3):
@@ -469,8 +483,9 @@ def test_one_fix_costs_well_under_300_us() -> None:
 # --- HDOP map ------------------------------------------------------------------------------
 
 
-def test_hdop_map_of_the_default_scenario(tmp_path: Path) -> None:
-    w = World(default_scenario())
+def test_hdop_map_of_the_urban_scenario(tmp_path: Path) -> None:
+    w = World(load_scenario("urban"))  # the old default world, GPS only
+    assert w.scenario.gnss_constellations == ("gps",)
     hd, count = hdop_map(w, 3_600.0, 300.0, 20.0)
     assert hd.shape == count.shape == (31, 31)  # -300 .. 300 step 20
     # row i is north -300 + 20 i, column j east -300 + 20 j: home is the centre (15, 15)

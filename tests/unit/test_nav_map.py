@@ -15,15 +15,15 @@ from autopilot.lib.gnss_geometry import hdop_grid, map_grid
 from autopilot.navigation.planner import GnssCostMap
 from autopilot.navigation.zones import zones_from_scenario
 from autopilot.sitl.maps import nav_map_from_scenario
-from sim.gnss_constellation import galileo_constellation, gps_constellation
+from sim.gnss_constellation import galileo_constellation, gps_constellation, multi_constellation
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams, hdop_map
-from sim.world import World, default_scenario
+from sim.world import World, default_scenario, load_scenario
 
 T_S = 3_600.0
 
 
 def test_the_map_carries_what_the_scenario_declares_and_the_receiver_almanac() -> None:
-    sc = default_scenario()
+    sc = load_scenario("urban")  # buildings, GPS only
     m = nav_map_from_scenario(sc)
     assert m.home == sc.home
     assert [o.name for o in m.obstacles] == [o.name for o in sc.obstacles]
@@ -40,7 +40,7 @@ def test_the_map_carries_what_the_scenario_declares_and_the_receiver_almanac() -
 
 
 def test_stack_hdop_grid_equals_the_simulators_map_everywhere() -> None:
-    sc = default_scenario()
+    sc = load_scenario("urban")  # buildings, GPS only
     nav = nav_map_from_scenario(sc)
     o = nav.home
     sky = nav.constellation.visible_satellites(o.lat_deg, o.lon_deg, o.alt_m, T_S, 10.0)
@@ -57,7 +57,7 @@ def test_predicted_hdop_equals_the_receivers_dop_at_a_shaded_point() -> None:
     # satellites above the mask (HDOP ~3.4 against ~1 in the open). The receiver computes
     # its sky at the point (120 m from home: satellite directions differ by ~120 m /
     # 20,000 km ~ 1e-5 rad), the stack at home, so the HDOPs agree far better than 0.1 %.
-    sc = default_scenario()
+    sc = load_scenario("urban")  # buildings, GPS only
     nav = nav_map_from_scenario(sc)
     rx = GnssReceiver(GnssReceiverParams(), World(sc), np.random.default_rng(0))
     fix = rx.measure((50.0, 110.0, -2.0), (0.0, 0.0, 0.0), round(T_S * 1e6))
@@ -73,7 +73,7 @@ def test_predicted_hdop_equals_the_receivers_dop_at_a_shaded_point() -> None:
 
 
 def test_obstacle_field_of_the_map_blocks_the_same_rays_as_the_world() -> None:
-    sc = default_scenario()
+    sc = load_scenario("urban")  # buildings, GPS only
     nav = nav_map_from_scenario(sc)
     w = World(sc)
     rng = np.random.default_rng(3)
@@ -81,6 +81,19 @@ def test_obstacle_field_of_the_map_blocks_the_same_rays_as_the_world() -> None:
         p = (float(rng.uniform(-300, 300)), float(rng.uniform(-300, 300)), -2.0)
         az, el = float(rng.uniform(0, 2 * math.pi)), float(rng.uniform(0.05, 1.5))
         assert nav.field.ray_obstruction(p, az, el) == w.ray_obstruction(p, az, el)
+
+
+def test_the_default_almanac_is_the_default_receivers_four_constellations() -> None:
+    sc = default_scenario()
+    nav = nav_map_from_scenario(sc)
+    rx = GnssReceiver(GnssReceiverParams(), World(sc), np.random.default_rng(0))
+    assert nav.almanac.elements == rx.constellation.elements
+    assert nav.almanac.elements == multi_constellation().elements
+    o = nav.home
+    sky = nav.constellation.visible_satellites(o.lat_deg, o.lon_deg, o.alt_m, T_S, 10.0)
+    fix = rx.measure((0.0, 0.0, -2.0), (0.0, 0.0, 0.0), round(T_S * 1e6))
+    # open sky at 1 h: 8 GPS + 7 Galileo + 9 GLONASS + 7 BeiDou = 31 above the mask, all used
+    assert fix.satellites == len(sky) >= 16
 
 
 def test_navigation_imports_nothing_from_the_simulator() -> None:

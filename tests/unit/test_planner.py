@@ -28,7 +28,7 @@ from autopilot.navigation.planner import (
 from autopilot.navigation.zones import Zone, circle_zone, polygon_zone
 from autopilot.sitl.maps import nav_map_from_scenario
 from sim.gnss_receiver import hdop_map
-from sim.world import World, default_scenario
+from sim.world import World, default_scenario, load_scenario
 
 HOME = default_scenario().home
 
@@ -169,7 +169,7 @@ def test_any_route_keeps_the_margin_from_every_zone(
 
 
 def test_obstacles_that_reach_the_flight_height_become_zones() -> None:
-    sc = nav_map_from_scenario(default_scenario())
+    sc = nav_map_from_scenario(load_scenario("urban"))
     # depot 10 m: blocks at 12 m (10 > 12 - 5), not at 15 m (10 > 10 is false); ridge 45 m
     # and tower 40 m always; the 22 m lab, wood and 20/24 m canyon blocks at both heights
     names15 = {z.name for z in obstacle_zones(sc, 15.0, 5.0)}
@@ -221,8 +221,8 @@ def test_gnss_weight_sends_the_route_round_a_poor_area() -> None:
 
 def test_predicted_map_folds_in_degraded_areas_and_missing_satellites() -> None:
     # the radio-mast area (n -350..-250, e -150..0) adds 4 m: HDOP_eff = sqrt(h^2 + 4^2)
-    w = World(default_scenario())
-    nav_map = nav_map_from_scenario(default_scenario())
+    w = World(load_scenario("urban"))
+    nav_map = nav_map_from_scenario(load_scenario("urban"))
     m = GnssCostMap.predict(nav_map, 90.0, [15.0], extent_m=400.0, step_m=50.0)
     hd, count = hdop_map(w, 90.0, 400.0, 50.0, height_agl_m=15.0)
     i, j = (-300 + 400) // 50, (-100 + 400) // 50

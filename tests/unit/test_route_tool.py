@@ -24,8 +24,9 @@ FAST_MAP = ["--map-step", "25", "--map-extent", "400"]
 
 
 def run_tool(*argv: str) -> int:
-    """``hexsitl plan route ARGV`` through the real command line."""
-    return cli.main(["plan", "route", *argv, *FAST_MAP])
+    """``hexsitl plan route ARGV`` through the real command line, over the urban scenario
+    (its helipad and buildings) unless argv names another (the last --scenario wins)."""
+    return cli.main(["plan", "route", "--scenario", "urban", *argv, *FAST_MAP])
 
 
 def png_size(path: Path) -> tuple[int, int]:
@@ -95,6 +96,9 @@ def test_mission_with_a_blocked_leg_is_routed(
         (["--start=0,0", "--goal=-240,250"], "--goal: goal (-240.0, 250.0) is inside zone"),
         (["--start=0,0", "--goal=1,1", "--alt", "-3"], "--alt: -3 must be > 0"),
         (["--start=0,0", "--goal=1,1", "--scenario", "/nonexistent.toml"], "--scenario: no such"),
+        (["--start=0,0", "--goal=1,1", "--scenario", "suburb"],
+         "--scenario: no scenario file or shipped scenario named 'suburb' "
+         "(shipped: fire_survey, open_field, urban)\n"),
         (["--mission", "/nonexistent.plan"], "--mission: no such file"),
         (["--start=0,0", "--goal=1,1", "--gnss-weight", "-1"], "--gnss-weight: -1 must be"),
         (["--start=0,0", "--goal=1,1", "--out", "/nonexistent/dir/x.plan"], "--out: directory"),

@@ -16,17 +16,19 @@ from autopilot.navigation.zones import zones_from_fence_items, zones_from_scenar
 from autopilot.sitl.qgc_plan import load_plan
 from autopilot.tools import survey_patterns as sp
 from autopilot.tools import survey_tool
-from sim.world import default_scenario
+from sim.world import default_scenario, load_scenario
 
 RECT = "--polygon=0,0;200,0;200,100;0,100"
 HOSPITAL = "--polygon=-350,150;-350,400;-150,400;-150,150"
-"""Overlaps the default scenario's hospital helipad no-fly zone (centre -250, 250; r 60 m)."""
+"""Overlaps the urban scenario's hospital helipad no-fly zone (centre -250, 250; r 60 m)."""
 
 
 def _args(*argv: str) -> argparse.Namespace:
+    """The tool's options over the urban scenario (its zones and areas) unless argv names
+    another (the last --scenario wins)."""
     p = argparse.ArgumentParser()
     survey_tool.add_arguments(p)
-    return p.parse_args(list(argv))
+    return p.parse_args(["--scenario", "urban", *argv])
 
 
 def _same(a: MissionItem, b: MissionItem) -> bool:
@@ -146,7 +148,7 @@ def test_flight_time_hand_computed() -> None:
 
 def test_survey_next_to_the_hospital_never_enters_the_no_fly_zone() -> None:
     plan = survey_tool.plan_survey(_args("--pattern", "lawnmower", HOSPITAL, "--alt", "50"))
-    zones = zones_from_scenario(default_scenario())
+    zones = zones_from_scenario(load_scenario("urban"))
     path = [(0.0, 0.0), *_mission_ne(plan), (0.0, 0.0)]
     assert sp.legs_entering(path, zones) == ()
     assert plan.blocked_legs == ()
@@ -161,7 +163,7 @@ def test_transit_through_a_zone_is_routed_around_it() -> None:
             "--pattern", "expanding-square", "--center=-400,400", "--spacing", "20", "--legs", "4"
         )
     )
-    zones = zones_from_scenario(default_scenario())
+    zones = zones_from_scenario(load_scenario("urban"))
     assert sp.legs_entering([(0.0, 0.0), (-400.0, 400.0)], zones) == (0,)
     path = [(0.0, 0.0), *_mission_ne(plan), (0.0, 0.0)]
     assert sp.legs_entering(path, zones) == ()
@@ -243,6 +245,7 @@ def test_area_from_scenario() -> None:
         (["--pattern", "perimeter", "--detections", "5,5", "--fire-buffer", "0"], "--detections"),
         (["--pattern", "helix", "--radius", "-1"], "--radius"),
         (["--pattern", "helix", "--scenario", "/nonexistent.toml"], "--scenario"),
+        (["--pattern", "helix", "--scenario", "suburb"], "--scenario"),
         (["--pattern", "lawnmower", "--polygon=-250,250;-249,250;-249,251"], "--pattern"),
     ],
 )

@@ -25,7 +25,9 @@ from sim.world import (
     distance_to_polygon_m,
     load_scenario,
     point_in_polygon,
+    resolve_scenario,
     scenario_from_mapping,
+    shipped_scenario_names,
 )
 
 HOME = {"lat_deg": 47.397742, "lon_deg": 8.545594, "alt_m": 488.0}
@@ -49,8 +51,8 @@ WALL = {"name": "wall", "kind": "building", "height_m": 20.0, "polygon_ne_m": bo
 # --- the default scenario ------------------------------------------------------------------
 
 
-def test_default_scenario_loads_with_what_the_issue_asks_for() -> None:
-    s = default_scenario()
+def test_urban_scenario_loads_with_what_the_issue_asks_for() -> None:
+    s = load_scenario("urban")  # the built-up area that was the default world
     assert isinstance(s, Scenario)
     assert s.home == PX4_SITL_HOME
     kinds = [o.kind for o in s.obstacles]
@@ -64,8 +66,8 @@ def test_default_scenario_loads_with_what_the_issue_asks_for() -> None:
     assert {"canyon west block", "canyon east block"} <= names
 
 
-def test_default_lab_given_in_lat_lon_lands_where_its_comment_says() -> None:
-    lab = next(o for o in default_scenario().obstacles if o.name == "lab")
+def test_urban_lab_given_in_lat_lon_lands_where_its_comment_says() -> None:
+    lab = next(o for o in load_scenario("urban").obstacles if o.name == "lab")
     # the vertices are to_geodetic(n, e) of n -60..-30, e 40..80 rounded to 1e-7 degree,
     # i.e. to 1.1 cm north and 0.75 cm east: converted back they are within 2 cm
     for (n, e), (n0, e0) in zip(lab.polygon_ne_m, box(-60, -30, 40, 80), strict=True):
@@ -73,8 +75,8 @@ def test_default_lab_given_in_lat_lon_lands_where_its_comment_says() -> None:
         assert e == pytest.approx(e0, abs=0.02)
 
 
-def test_default_street_canyon_hides_the_sky_across_the_street_not_along_it() -> None:
-    w = World(default_scenario())
+def test_urban_street_canyon_hides_the_sky_across_the_street_not_along_it() -> None:
+    w = World(load_scenario("urban"))
     p = (50.0, 150.0, -2.0)  # mid-street (e 140..160), 2 m up
     # toward the east block (20 m tall, face 10 m away): blocked while tan(el) < 18 / 10,
     # el < 60.9 deg
@@ -350,7 +352,7 @@ def test_obstruction_never_decreases_as_the_satellite_sinks(
 ) -> None:
     # a lower ray lies below a higher one at every horizontal distance: whatever the higher
     # one passes through, the lower one passes through too
-    w = DEFAULT_WORLD
+    w = URBAN_WORLD
     lo, hi = min(el1, el2), max(el1, el2)
     assert w.ray_obstruction(p, az, lo) >= w.ray_obstruction(p, az, hi)
 
@@ -361,7 +363,7 @@ def test_a_sampled_ray_inside_a_building_means_blocked(
     p: tuple[float, float, float], az: float, el: float
 ) -> None:
     # brute force: step along the ray every 0.5 m until it is above the highest obstacle
-    w = DEFAULT_WORLD
+    w = URBAN_WORLD
     n0, e0, d0 = p
     up0 = -d0
     buildings = [o for o in w.scenario.obstacles if o.kind != "canopy"]
@@ -378,11 +380,11 @@ def test_a_sampled_ray_inside_a_building_means_blocked(
         assert w.ray_obstruction(p, az, el) == LOS_BLOCKED
 
 
-DEFAULT_WORLD = World(default_scenario())
+URBAN_WORLD = World(load_scenario("urban"))  # buildings to test rays against
 
 
 def test_line_of_sight_is_fast() -> None:
-    w = DEFAULT_WORLD
+    w = URBAN_WORLD
     rays = [
         ((n, e, -2.0), math.radians(az), math.radians(el))
         for n in range(-200, 201, 50)
@@ -422,3 +424,72 @@ def test_multipath_exposure_decays_with_distance_and_ends_above_the_roof() -> No
     assert w.multipath_exposure((0.0, 0.0, -2.0), 10.0) == pytest.approx(math.exp(-1.0))
     assert w.multipath_exposure((0.0, 0.0, -25.0), 10.0) == 0.0  # above the 20 m top
     assert w.multipath_exposure((0.0, -200.0, -2.0), 10.0) == 0.0  # beyond 5 decays
+
+
+# --- shipped scenarios by name, the default world, the receiver key --------------------------
+
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "sim" / "scenarios"
+
+
+def test_the_default_world_is_an_open_field_with_no_obstacles_near_home() -> None:
+    s = default_scenario()
+    assert s == load_scenario(SCENARIO_DIR / "open_field.toml")
+    assert s.home == PX4_SITL_HOME
+    assert s.obstacles == () and s.degraded_areas == () and s.no_fly_zones == ()
+    assert s.gnss_constellations == ("gps", "galileo", "glonass", "beidou")
+    w = World(s)
+    # MAVSDK's do_orbit.py: a 10 m orbit 10 m up about a point ~55 m north-west of home;
+    # nothing within 500 m blocks a satellite above the 10 degree mask, even on the ground
+    for n in range(-500, 501, 50):
+        for e in range(-500, 501, 50):
+            for az_deg in range(0, 360, 45):
+                assert w.ray_obstruction((n, e, 0.0), math.radians(az_deg), 0.18) == LOS_CLEAR
+            assert w.multipath_exposure((n, e, -2.0), 10.0) == 0.0
+
+
+def test_shipped_scenarios_are_selectable_by_name_equal_to_their_files() -> None:
+    assert shipped_scenario_names() == ("fire_survey", "open_field", "urban")
+    for name in shipped_scenario_names():
+        assert resolve_scenario(name) == SCENARIO_DIR / f"{name}.toml"
+        assert load_scenario(name) == load_scenario(SCENARIO_DIR / f"{name}.toml")
+    urban = load_scenario("urban")
+    assert {o.name for o in urban.obstacles} >= {"tower", "lab", "canyon west block"}
+    assert urban.gnss_constellations == ("gps",)  # behaves as the old default did
+
+
+def test_a_bad_scenario_name_lists_the_shipped_names(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("suburb")
+    msg = str(info.value)
+    assert "'suburb'" in msg and "fire_survey, open_field, urban" in msg
+    assert "\n" not in msg
+    # a path (a directory part or a suffix) is read as a file and its own error reported
+    with pytest.raises(ScenarioError, match="No such file"):
+        load_scenario(tmp_path / "urban")
+    with pytest.raises(ScenarioError, match="No such file"):
+        load_scenario("urban.toml")
+    # an existing file wins over a shipped name
+    own = tmp_path / "urban"
+    own.write_text('name = "mine"\n[home]\nlat_deg = 1.0\nlon_deg = 2.0\nalt_m = 3.0\n')
+    assert load_scenario(own).name == "mine"
+
+
+def test_the_gnss_table_chooses_the_receivers_constellations() -> None:
+    home = {"lat_deg": 47.0, "lon_deg": 8.0, "alt_m": 400.0}
+    assert scenario_from_mapping({"home": home}).gnss_constellations == (
+        "gps", "galileo", "glonass", "beidou"
+    )  # fmt: skip
+    gps = scenario_from_mapping({"home": home, "gnss": {"constellations": ["gps"]}})
+    assert gps.gnss_constellations == ("gps",)
+    two = scenario_from_mapping({"home": home, "gnss": {"constellations": ["beidou", "gps"]}})
+    assert two.gnss_constellations == ("gps", "beidou")  # in GNSS_SYSTEMS order
+    for bad, what in (
+        ([], "non-empty"),
+        (["gps", "qzss"], "'qzss' is not one of"),
+        (["gps", "gps"], "twice"),
+        ("gps", "non-empty list"),
+    ):
+        with pytest.raises(ScenarioError, match=f"gnss.constellations: .*{what}"):
+            scenario_from_mapping({"home": home, "gnss": {"constellations": bad}})
+    with pytest.raises(ScenarioError, match="gnss.receiver: unknown field"):
+        scenario_from_mapping({"home": home, "gnss": {"receiver": "m9"}})
