@@ -25,7 +25,6 @@ generates the simulated constellations from it.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Callable, Sequence
 
 from autopilot.lib.gnss_orbits import (

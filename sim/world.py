@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from sim.fire_scenario import FireSpec
 
 __all__ = [
+    "GNSS_SYSTEMS",
     "LOS_ATTENUATED",
     "LOS_BLOCKED",
     "LOS_CLEAR",
@@ -57,7 +58,6 @@ __all__ = [
     "TerrainGrid",
     "Wind",
     "World",
-    "GNSS_SYSTEMS",
     "default_scenario",
     "distance_to_polygon_m",
     "load_scenario",

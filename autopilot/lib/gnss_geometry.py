@@ -163,6 +163,8 @@ class SkySnapshot:
 
     def view(self, world: ObstacleField, p_ned: Vec3) -> tuple[SatelliteInfo, ...]:
         """The satellites whose line of sight from ``p_ned`` is not blocked (in sky order)."""
+        if world.sky_clear_from(p_ned):
+            return self._all
         ray = world.ray_obstruction
         out: list[SatelliteInfo] = []
         clear = 0

@@ -179,6 +179,14 @@ class ObstacleField:
         return top
 
     # line of sight
+    def sky_clear_from(self, p_ned: Vec3) -> bool:
+        """True when no rising ray from ``p_ned`` can be blocked or attenuated (above every
+        obstacle and the terrain, or nothing but flat ground): the sky view may skip the
+        per-satellite ray tests, which equal LOS_CLEAR there."""
+        if -p_ned[2] >= self._max_top_m:
+            return True
+        return not (self._hard_t or self._canopy_t) and self._grid is None
+
     def ray_obstruction(self, p_ned: Vec3, az_rad: float, el_rad: float) -> int:
         """LOS_CLEAR, LOS_ATTENUATED (canopy only) or LOS_BLOCKED for a ray from ``p_ned``
         toward azimuth ``az_rad`` (clockwise from north) and elevation ``el_rad``.

@@ -6,7 +6,7 @@ Three figures, each a function a CLI or a test can call:
 * :func:`write_hdop_map_png` — predicted HDOP and satellite count over a scenario at
   two antenna heights, with obstacles, no-fly zones and GPS-degraded areas drawn;
 * :func:`fly_leg` / :func:`leg_comparison` — the same 360 m north-south leg flown at
-  5 m/s on the EKF, once in open sky and once along the default scenario's street canyon;
+  5 m/s on the EKF, once in open sky and once along the urban scenario's street canyon;
   cross-track error of the truth against the leg, the estimate's error against the truth,
   and what the receiver had (satellites, HDOP, fix) along the way;
 * :func:`fly_wind_survey` — the benchmark's standard survey (autopilot/tools/bench.py) in
@@ -43,7 +43,7 @@ from autopilot.params.registry import default_store
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from autopilot.tools.bench import standard_mission
 from sim.gnss_receiver import hdop_map
-from sim.world import Scenario, Wind, World, default_scenario
+from sim.world import Scenario, Wind, World, load_scenario
 
 PointNE = tuple[float, float]
 
@@ -57,7 +57,7 @@ APPROACH_NE_M: PointNE = (-150.0, 50.0)
 """First waypoint after take-off: clear of the depot and the lab on the way from home,
 and south of the canyon's blocks."""
 STREET_LEG: tuple[PointNE, PointNE] = ((-130.0, 150.0), (230.0, 150.0))
-"""Mid-street of the default scenario's canyon (street e 140..160, blocks n -100..200),
+"""Mid-street of the urban scenario's canyon (street e 140..160, blocks n -100..200),
 30 m of open approach at each end."""
 OPEN_LEG: tuple[PointNE, PointNE] = ((-130.0, 300.0), (230.0, 300.0))
 """The same leg 150 m further east: nothing taller than the antenna within 120 m."""
@@ -77,7 +77,7 @@ MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
 
 WIND_SPEED_M_S = 8.0
 WIND_FROM_DEG = 240.0
-"""The default scenario's wind direction (its speed is 0 there): across the survey legs."""
+"""The urban scenario's wind direction (its speed is 0 there): across the survey legs."""
 
 
 # --- missions ------------------------------------------------------------------------------
@@ -144,6 +144,12 @@ class Track:
     landed_and_disarmed: bool
 
 
+def figure_scenario() -> Scenario:
+    """The world of these figures: the shipped urban scenario (the default world until
+    issue 10), whose canyon and GPS-only receiver the documented figures were made in."""
+    return load_scenario("urban")
+
+
 def fly(
     plan: Path,
     *,
@@ -155,7 +161,7 @@ def fly(
 ) -> Track:
     """Fly a .plan from home with ``auto_start`` until landed and disarmed, ``max_s`` of sim
     time, or (``stop_after_seq``) the first sample whose current mission item is past it."""
-    sc = scenario if scenario is not None else default_scenario()
+    sc = scenario if scenario is not None else figure_scenario()
     store = default_store()
     for name, value in (params or {}).items():
         store.set(name, value)  # before the vehicle is built: the EKF reads them at start
@@ -307,7 +313,7 @@ def fly_leg(
 ) -> LegRun:
     """Fly the comparison leg ('open' or 'street') at 5 m/s on the EKF and measure it."""
     leg = {"open": OPEN_LEG, "street": STREET_LEG}[where]
-    sc = default_scenario()
+    sc = figure_scenario()
     with tempfile.TemporaryDirectory() as d:
         plan = write_leg_plan(Path(d) / f"{where}.plan", sc.home, leg, alt_m=alt_m)
         track = fly(
@@ -348,10 +354,10 @@ def windy_scenario(
     open_field: bool = True,
     base: Scenario | None = None,
 ) -> Scenario:
-    """The default scenario (home, seed, areas) with this wind; ``open_field`` removes the
+    """The urban scenario (home, seed, areas, GPS-only receiver) with this wind; ``open_field`` removes the
     obstacles, because the standard survey's last leg (e = 120 m) runs 2 m beside the
     canyon's 24 m west block and loses GNSS there in calm air too (docs/estimator_and_wind.md)."""
-    sc = base if base is not None else default_scenario()
+    sc = base if base is not None else figure_scenario()
     wind = Wind(speed_m_s=speed_m_s, from_deg=WIND_FROM_DEG, turbulence=turbulence)
     return replace(sc, wind=wind, obstacles=() if open_field else sc.obstacles)
 
@@ -503,7 +509,7 @@ def write_hdop_map_png(
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, Polygon
 
-    w = world if world is not None else World(default_scenario())
+    w = world if world is not None else World(figure_scenario())
     sc = w.scenario
     rows = len(heights_m)
     fig, axes = plt.subplots(

@@ -1,5 +1,6 @@
-"""``hexsitl run --scenario FILE``: a bad scenario stops start-up naming the field; the
-default scenario's GNSS receiver is what GPS_RAW_INT reports."""
+"""``hexsitl run --scenario FILE|NAME``: a bad scenario stops start-up naming the field, a
+bad name lists the shipped ones; the default scenario's GNSS receiver is what GPS_RAW_INT
+reports."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
-from sim.world import World, default_scenario
+from sim.world import World, default_scenario, load_scenario, resolve_scenario
 from tests.integration.mav_client import MavClient
 from tests.integration.test_cli import hexsitl
 from tests.integration.vehicle_process import free_udp_port, start_vehicle
@@ -69,4 +70,37 @@ def test_default_scenario_streams_the_receivers_satellites(tmp_path: Path) -> No
         assert m.satellites_visible == ref.satellites
         assert m.eph == round(ref.hdop * 100)  # GPS_RAW_INT.eph is HDOP x 100
         assert m.h_acc == pytest.approx(ref.eph_m * 1000, rel=0.02)  # mm
-    assert 6 <= fixes[-1].satellites_visible <= 14  # an open field, GPS only
+    # an open field and the four-constellation receiver: ~8-10 GPS + 6-8 Galileo + 6-9
+    # GLONASS + 6-8 BeiDou above the 10 degree mask (26..33 over three days from Zurich)
+    assert 16 <= fixes[-1].satellites_visible <= 40
+
+
+@pytest.mark.timeout(60)
+def test_unknown_scenario_name_exits_2_with_one_line_listing_the_shipped_names() -> None:
+    r = hexsitl("run", "--no-gcs-link", "--api-port", str(free_udp_port()), "--exit-after",
+                "1", "--scenario", "suburb")  # fmt: skip
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    assert len(lines) == 1, r.stderr
+    assert "--scenario" in lines[0] and "'suburb'" in lines[0], lines[0]
+    assert "fire_survey, open_field, urban" in lines[0], lines[0]
+
+
+@pytest.mark.timeout(90)
+def test_scenario_by_name_flies_the_shipped_file_and_run_json_names_it(tmp_path: Path) -> None:
+    import json
+
+    v = start_vehicle(
+        tmp_path,
+        log_dir=tmp_path / "log",
+        speedup="5",
+        extra=("--scenario", "urban", "--exit-after", "4"),
+    )
+    with MavClient(v.client_port) as c:
+        msgs = c.collect("GPS_RAW_INT", 2.0)
+    assert v.wait_exit(timeout_s=30.0) == 0, v.console()
+    meta = json.loads((tmp_path / "log" / "run.json").read_text())
+    assert meta["scenario_name"] == load_scenario("urban").name == "zurich-urban"
+    assert Path(meta["scenario_path"]) == resolve_scenario("urban")
+    fixes = [m for m in msgs if m.fix_type == 3]
+    assert fixes and all(m.satellites_visible <= 14 for m in fixes)  # GPS only, as before

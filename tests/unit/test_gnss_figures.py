@@ -24,6 +24,7 @@ from autopilot.tools.gnss_figures import (
     LegRun,
     LegStats,
     Track,
+    figure_scenario,
     leg_coordinates,
     leg_stats,
     leg_table,
@@ -32,7 +33,7 @@ from autopilot.tools.gnss_figures import (
     write_hdop_map_png,
     write_leg_plan,
 )
-from sim.world import Obstacle, World, default_scenario
+from sim.world import Obstacle, World, default_scenario, load_scenario
 
 HOME = default_scenario().home
 
@@ -163,7 +164,8 @@ def test_survey_legs_are_the_benchmark_missions_legs(tmp_path: Path) -> None:
 
 
 def test_windy_scenario_keeps_home_and_seed() -> None:
-    base = default_scenario()
+    base = figure_scenario()  # the urban scenario the documented figures were made in
+    assert base == load_scenario("urban")
     sc = windy_scenario(8.0, "moderate")
     assert (sc.home, sc.seed, sc.degraded_areas) == (base.home, base.seed, base.degraded_areas)
     assert sc.obstacles == ()

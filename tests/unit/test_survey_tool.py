@@ -16,7 +16,7 @@ from autopilot.navigation.zones import zones_from_fence_items, zones_from_scenar
 from autopilot.sitl.qgc_plan import load_plan
 from autopilot.tools import survey_patterns as sp
 from autopilot.tools import survey_tool
-from sim.world import default_scenario, load_scenario
+from sim.world import load_scenario
 
 RECT = "--polygon=0,0;200,0;200,100;0,100"
 HOSPITAL = "--polygon=-350,150;-350,400;-150,400;-150,150"

@@ -2,7 +2,7 @@
 zone, rerouted flight clear of the zone over the whole track, and a fence uploaded in
 flight across the current leg that the vehicle never enters.
 
-The default scenario's no-fly zone is the hospital helipad, a circle of 60 m radius at
+The urban scenario's no-fly zone (the old default world's) is the hospital helipad, a circle of 60 m radius at
 (-250, 250) m north/east of home. Figures measured with seed 0.
 """
 
@@ -14,10 +14,12 @@ import numpy as np
 
 from autopilot.sitl.flight_log import COLUMNS
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+from sim.world import load_scenario
 from tests.unit.inproc_gcs import Gcs
 
 ARM, SET_MODE = 400, 176
 MAV_MISSION_DENIED = 14
+URBAN = load_scenario("urban")
 HELIPAD_NE_M, HELIPAD_R_M = (-250.0, 250.0), 60.0
 # second leg (item 1 -> item 2) runs through the helipad's centre; flown at 30 m, above the
 # 22 m lab and 24 m canyon blocks beside the route (their GNSS shadow trips the failsafe at 20 m)
@@ -43,7 +45,7 @@ def start_mission(gcs: Gcs) -> None:
 
 
 def test_a_mission_crossing_a_no_fly_zone_is_refused_and_the_old_one_kept() -> None:
-    v = Vehicle(VehicleConfig(links=1))
+    v = Vehicle(VehicleConfig(links=1, scenario=URBAN))
     gcs = Gcs(v)
     gcs.upload_mission([(50.0, 0.0)], 20.0)
     old = v.missions.get(0)
@@ -56,7 +58,7 @@ def test_a_mission_crossing_a_no_fly_zone_is_refused_and_the_old_one_kept() -> N
 
 
 def test_with_rerouting_the_mission_flies_around_the_zone_with_margin() -> None:
-    v = Vehicle(VehicleConfig(links=1))
+    v = Vehicle(VehicleConfig(links=1, scenario=URBAN))
     gcs = Gcs(v)
     gcs.param_set("PLN_REROUTE", 1)
     ready(v, gcs)
@@ -76,7 +78,7 @@ def test_with_rerouting_the_mission_flies_around_the_zone_with_margin() -> None:
 
 
 def test_a_fence_uploaded_in_flight_across_the_leg_is_never_entered() -> None:
-    v = Vehicle(VehicleConfig(links=1))
+    v = Vehicle(VehicleConfig(links=1, scenario=URBAN))
     gcs = Gcs(v)
     ready(v, gcs)
     gcs.upload_mission([(0.0, 300.0)], 30.0)  # one leg east, above the 24 m canyon blocks
@@ -94,7 +96,7 @@ def test_a_fence_uploaded_in_flight_across_the_leg_is_never_entered() -> None:
 
 
 def test_a_fence_uploaded_in_flight_with_rerouting_is_flown_around() -> None:
-    v = Vehicle(VehicleConfig(links=1))
+    v = Vehicle(VehicleConfig(links=1, scenario=URBAN))
     gcs = Gcs(v)
     gcs.param_set("PLN_REROUTE", 1)
     ready(v, gcs)
