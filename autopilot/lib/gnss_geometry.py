@@ -168,7 +168,7 @@ class SkySnapshot:
         ray = world.ray_obstruction
         out: list[SatelliteInfo] = []
         clear = 0
-        for prn, az, el, c_info, a_info in self._rows:
+        for _prn, az, el, c_info, a_info in self._rows:
             los = ray(p_ned, az, el)
             if los == LOS_CLEAR:
                 out.append(c_info)

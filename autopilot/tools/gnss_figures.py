@@ -354,9 +354,10 @@ def windy_scenario(
     open_field: bool = True,
     base: Scenario | None = None,
 ) -> Scenario:
-    """The urban scenario (home, seed, areas, GPS-only receiver) with this wind; ``open_field`` removes the
-    obstacles, because the standard survey's last leg (e = 120 m) runs 2 m beside the
-    canyon's 24 m west block and loses GNSS there in calm air too (docs/estimator_and_wind.md)."""
+    """The urban scenario (home, seed, areas, GPS-only receiver) with this wind;
+    ``open_field`` removes the obstacles, because the standard survey's last leg (e = 120 m)
+    runs 2 m beside the canyon's 24 m west block and loses GNSS there in calm air too
+    (docs/estimator_and_wind.md)."""
     sc = base if base is not None else figure_scenario()
     wind = Wind(speed_m_s=speed_m_s, from_deg=WIND_FROM_DEG, turbulence=turbulence)
     return replace(sc, wind=wind, obstacles=() if open_field else sc.obstacles)

@@ -2,8 +2,8 @@
 zone, rerouted flight clear of the zone over the whole track, and a fence uploaded in
 flight across the current leg that the vehicle never enters.
 
-The urban scenario's no-fly zone (the old default world's) is the hospital helipad, a circle of 60 m radius at
-(-250, 250) m north/east of home. Figures measured with seed 0.
+The urban scenario's no-fly zone (the old default world's) is the hospital helipad, a
+circle of 60 m radius at (-250, 250) m north/east of home. Figures measured with seed 0.
 """
 
 from __future__ import annotations

@@ -489,7 +489,7 @@ def test_the_gnss_table_chooses_the_receivers_constellations() -> None:
         (["gps", "gps"], "twice"),
         ("gps", "non-empty list"),
     ):
-        with pytest.raises(ScenarioError, match=f"gnss.constellations: .*{what}"):
+        with pytest.raises(ScenarioError, match=rf"gnss\.constellations: .*{what}"):
             scenario_from_mapping({"home": home, "gnss": {"constellations": bad}})
-    with pytest.raises(ScenarioError, match="gnss.receiver: unknown field"):
+    with pytest.raises(ScenarioError, match=r"gnss\.receiver: unknown field"):
         scenario_from_mapping({"home": home, "gnss": {"receiver": "m9"}})
