@@ -89,8 +89,9 @@ def _free_udp_port() -> int:
 
 
 def open_field_scenario() -> Path:
-    """The shipped open-sky scenario: the benchmark flight must not meet the default
-    scenario's buildings (their GNSS shadows would end it in a failsafe landing)."""
+    """The shipped open-sky scenario (the default world), named as a file so that the
+    benchmark flies the same sky whatever the default becomes: buildings' GNSS shadows
+    would end it in a failsafe landing."""
     return Path(str(resources.files("sim.scenarios").joinpath("open_field.toml")))
 
 

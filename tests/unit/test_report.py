@@ -330,6 +330,12 @@ def test_a_missing_scenario_file_asks_for_scenario(log_dir: Path) -> None:
         load_inputs(log_dir)
 
 
+def test_a_shipped_scenario_is_drawn_by_name_and_a_bad_name_lists_them(log_dir: Path) -> None:
+    assert load_inputs(log_dir, Path("urban")).scenario.name == "zurich-urban"
+    with pytest.raises(ConfigError, match=r"--scenario: .*'nowhere'.*fire_survey, open_field"):
+        report.write_report(log_dir, scenario=Path("nowhere"))
+
+
 def test_mp4_without_ffmpeg_is_refused(log_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(report_animation, "mp4_available", lambda: False)
     with pytest.raises(ConfigError, match="ffmpeg"):
