@@ -209,12 +209,13 @@ def hdop_grid(
     grid: across a few kilometres the satellites' directions differ by < 0.01 degree."""
     hd = np.full((len(coords_m), len(coords_m)), np.nan)
     count = np.zeros((len(coords_m), len(coords_m)), dtype=np.int64)
+    snap = SkySnapshot(sky)  # the receiver's views and DOP, cached where the sky is open
     for i, n in enumerate(coords_m):
         for j, e in enumerate(coords_m):
             p = (n, e, -(field.terrain_height_m(n, e) + height_agl_m))
-            seen = sky_view(field, sky, p)
+            seen = snap.view(field, p)
             count[i, j] = len(seen)
-            g = dop([(s.az_rad, s.el_rad) for s in seen])
+            g = snap.dop_of(seen)
             if g is not None:
                 hd[i, j] = g.hdop
     return hd, count
