@@ -39,6 +39,9 @@ import numpy as np
 from autopilot.estimation.ekf_imu import ImuAccumulator
 from autopilot.estimation.ekf_kernels import default_kernels
 from autopilot.estimation.ekf_params import PARAMS, EkfParams
+from autopilot.estimation.ekf_quat import exp_times_quat as _exp_times_quat
+from autopilot.estimation.ekf_quat import quat_times_exp as _quat_times_exp
+from autopilot.estimation.ekf_quat import quat_to_rot as _quat_to_rot
 from autopilot.lib.geodesy import GeoOrigin, wrap_pi
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
 from autopilot.msg.estimate import Estimate, Quat, Vec3
@@ -84,57 +87,6 @@ class EkfStatus:
     gnss_aiding: bool
     gnss_pos_rejections: int
     gnss_resets: int
-
-
-def _quat_to_rot(
-    w: float, x: float, y: float, z: float
-) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """Row-major body->earth rotation matrix of a unit quaternion."""
-    return (
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    )
-
-
-def _quat_times_exp(q: Quat, ax: float, ay: float, az: float) -> Quat:
-    """q (x) Exp(a): rotate by the body-frame rotation vector a, renormalised."""
-    w, x, y, z = q
-    ang = math.sqrt(ax * ax + ay * ay + az * az)
-    if ang < 1e-9:
-        c, s = 1.0, 0.5
-    else:
-        c, s = math.cos(0.5 * ang), math.sin(0.5 * ang) / ang
-    bx, by, bz = s * ax, s * ay, s * az
-    rw = w * c - x * bx - y * by - z * bz
-    rx = w * bx + x * c + y * bz - z * by
-    ry = w * by - x * bz + y * c + z * bx
-    rz = w * bz + x * by - y * bx + z * c
-    n = 1.0 / math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-    return rw * n, rx * n, ry * n, rz * n
-
-
-def _exp_times_quat(ax: float, ay: float, az: float, q: Quat) -> Quat:
-    """Exp(a) (x) q: rotate by the earth-frame rotation vector a, renormalised."""
-    w, x, y, z = q
-    ang = math.sqrt(ax * ax + ay * ay + az * az)
-    if ang < 1e-9:
-        c, s = 1.0, 0.5
-    else:
-        c, s = math.cos(0.5 * ang), math.sin(0.5 * ang) / ang
-    bx, by, bz = s * ax, s * ay, s * az
-    rw = c * w - bx * x - by * y - bz * z
-    rx = c * x + bx * w + by * z - bz * y
-    ry = c * y - bx * z + by * w + bz * x
-    rz = c * z + bx * y - by * x + bz * w
-    n = 1.0 / math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-    return rw * n, rx * n, ry * n, rz * n
 
 
 # slot setters of the frozen Estimate: building through them skips the frozen __init__'s
