@@ -8,6 +8,7 @@ disarming themselves change the commander's state and live there.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from autopilot.commander.failsafe import BatteryLevel
@@ -17,6 +18,14 @@ from autopilot.msg.estimate import Estimate
 
 if TYPE_CHECKING:
     from autopilot.commander.commander import Commander
+
+EstimatorFault = Callable[[], "str | None"]
+"""Why the estimator is not fit to arm on (its innovation and fault checks), or None."""
+
+
+def no_estimator_fault() -> str | None:
+    """An estimator with no checks of its own (e.g. flying on truth)."""
+    return None
 
 
 def arming_refusal(c: Commander, est: Estimate, now_us: int, mode: FlightMode) -> str | None:
@@ -32,6 +41,9 @@ def arming_refusal(c: Commander, est: Estimate, now_us: int, mode: FlightMode) -
     for ok, why in checks:
         if not ok:
             return f"Arming denied: {why}"
+    fault = c.estimator_fault()
+    if fault is not None:  # PX4: "Preflight Fail: height estimate not stable" and the like
+        return f"Arming denied: {fault}"
     needs_global = mode.needs_global_position or params.get_int("COM_ARM_WO_GPS") == 0
     if needs_global and not (est.global_position_valid and est.gps_healthy):
         return "Arming denied: no global position"

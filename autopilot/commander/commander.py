@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from autopilot.commander.arming import arming_refusal
+from autopilot.commander.arming import EstimatorFault, arming_refusal, no_estimator_fault
 from autopilot.commander.commands import CommandHandler, reject
 from autopilot.commander.failsafe import BatteryLevel
 from autopilot.commander.failsafe_glue import Failsafes
@@ -88,6 +88,8 @@ class Commander:
         self.setpoint: Setpoint = IDLE
         self.reboot_requested = False
         self.home = HomePosition()
+        self.estimator_fault: EstimatorFault = no_estimator_fault
+        """The estimator's own preflight verdict (set by the composition root)."""
         self._outbox: list[Outbound] = []
         self._peer_us: int | None = None
         self.failsafes = Failsafes(self, params)

@@ -22,11 +22,14 @@ DEFAULT_HOVER_THRUST = 0.5
 class LandDetector:
     """Tracks ``landed``; the commander calls :meth:`update` once per tick."""
 
-    __slots__ = ("_contact_s", "_params", "_rest_z_m", "landed")
+    __slots__ = ("_contact_s", "_params", "_rest_z_m", "at_rest", "landed")
 
     def __init__(self, params: ParamStore) -> None:
         self._params = params
         self.landed = True
+        self.at_rest = True
+        """Landed and not pushing (disarmed, or thrust below half hover): PX4's
+        ``at_rest``, handed to the estimator for its zero-velocity fusion."""
         self._contact_s = 0.0
         self._rest_z_m = math.nan
 
@@ -50,14 +53,17 @@ class LandDetector:
             else:
                 self.landed = False
             self._contact_s = 0.0
+            self.at_rest = self.landed
             return self.landed
         hover = self._hover()
+        self.at_rest = False
         if self.landed:
             if math.isnan(self._rest_z_m):
                 self._rest_z_m = z
             if self._rest_z_m - z > LIFTOFF_RISE_M and thrust_norm > 0.5 * hover:
                 self.landed = False
                 self._contact_s = 0.0
+            self.at_rest = self.landed and thrust_norm < 0.5 * hover
             return self.landed
         p = self._params
         contact = (

@@ -36,6 +36,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from autopilot.estimation.ekf_health import (
+    BADACC_PNOISE_M_S2,
+    PreflightInnovations,
+    VerticalAccelCheck,
+    limit_to_gate,
+)
 from autopilot.estimation.ekf_imu import ImuAccumulator
 from autopilot.estimation.ekf_kernels import default_kernels
 from autopilot.estimation.ekf_params import PARAMS, EkfParams
@@ -73,6 +79,12 @@ _INIT_POS_D_SIGMA_M = 1.0
 _INIT_VEL_SIGMA_M_S = 0.5
 _INIT_YAW_SIGMA_RAD = 0.5
 _INIT_BARO_SIGMA_M = 1.0
+_REST_PERIOD_US = 200_000
+"""Zero-velocity and fake-position fusion at 5 Hz, as EKF2."""
+_ZVU_VAR = 0.2**2
+"""EKF2's zero-velocity observation variance (m/s)^2."""
+_FAKE_POS_REST_VAR = 0.01**2
+"""EKF2's fake-position variance at rest (0.01 m)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,6 +170,17 @@ class Ekf:
         self._ratios = [0.0, 0.0, 0.0, 0.0, 0.0]  # pos h, pos v, vel, hgt, mag
         self._n_pos_rej = 0
         self._n_resets = 0
+        self._vacc = VerticalAccelCheck()
+        self._pre = PreflightInnovations()
+        self._bad_acc = False
+        self._q_bad = np.zeros(N_STATES)
+        self._at_rest = False
+        self._t_rest_try = never
+        self._fake_pos: tuple[float, float] | None = None
+        self._corr_h_var = 0.0
+        """Variance of the receiver's time-correlated horizontal error (its last eph^2): the
+        filter follows it, fusing fixes as if white cannot average it out, so it is added
+        to the reported eph."""
 
     # ---------------------------------------------------------------- prediction -------
     def imu(self, s: ImuSample) -> None:
@@ -216,6 +239,8 @@ class Ekf:
             q[IBB] = pr.baro_offset_noise_m_rt_s**2 * dt
             self._q_diag = q
             self._q_dt = dt
+            self._q_bad = q.copy()
+            self._q_bad[IV : IV + 3] = (BADACC_PNOISE_M_S2 * dt) ** 2
         return self._q_diag
 
     def _predict(self) -> None:
@@ -224,6 +249,7 @@ class Ekf:
         bg, ba = self._bg, self._ba
         dax, day, daz = acc.dax - bg[0] * dt, acc.day - bg[1] * dt, acc.daz - bg[2] * dt
         dvx, dvy, dvz = acc.dvx - ba[0] * dt, acc.dvy - ba[1] * dt, acc.dvz - ba[2] * dt
+        clipped = acc.clipped > 0
         acc.clear()
         # rotation of the velocity increment during the interval (first order)
         dvx, dvy, dvz = (
@@ -248,15 +274,54 @@ class Ekf:
         self._q = _quat_times_exp(q, dax, day, daz)
         # covariance: P <- F P F^T + Q (autopilot/estimation/ekf_kernels.py)
         # (in place, symmetrised, variances kept positive; returns the variances)
+        # a clipped interval or a bad vertical accel: the increments are not trusted
+        now = self._time_us
+        qd = self._process_noise(dt)
+        self._bad_acc = self._vacc.update(now, clipped, round(1.0 / self.params.predict_period_s))
+        if self._bad_acc or clipped:
+            qd = self._q_bad
         self._sig = self._kern.predict(
-            self._P,
-            (r00, r01, r02, r10, r11, r12, r20, r21, r22),
-            (nx, ny, nz),
-            dt,
-            self._process_noise(dt),
+            self._P, (r00, r01, r02, r10, r11, r12, r20, r21, r22), (nx, ny, nz), dt, qd
         )
         self._n_pred += 1
-        self._hist.append((self._time_us, p[0], p[1], p[2], v[0], v[1], v[2]))
+        self._hist.append((now, p[0], p[1], p[2], v[0], v[1], v[2]))
+        if now - self._t_rest_try >= _REST_PERIOD_US:
+            self._rest_fusion(now)
+
+    def set_at_rest(self, at_rest: bool) -> None:
+        """The commander's land detector: the vehicle stands on the ground, not moving
+        (PX4's vehicle_land_detected.at_rest). Enables zero-velocity fusion."""
+        self._at_rest = at_rest
+
+    def _rest_fusion(self, now: int) -> None:
+        """EKF2's zero-velocity update and fake-position fusion at rest without GNSS, so that
+        the solution stays where the vehicle stands instead of integrating IMU errors.
+
+        In the air without aiding it dead-reckons as before (no fake position: EKF2 fuses one
+        with EKF2_NOAID_NOISE = 10 m there, which on a moving vehicle pulled the solution
+        back towards where aiding was lost, 50 m off after 15 s at 5 m/s, while its
+        covariance claimed 4 m); the position is invalid after EKF2_NOAID_TOUT anyway."""
+        self._t_rest_try = now
+        at_rest = self._at_rest
+        gnss_us = _GNSS_TIMEOUT_S * 1e6
+        fused = False
+        if at_rest and now - self._t_vel_fused > gnss_us:
+            v = self._v
+            for i in range(3):
+                self._fuse((IV + i,), (1.0,), -v[i], _ZVU_VAR)
+            fused = True
+        if at_rest and now - self._t_hpos_fused > gnss_us:
+            p = self._p
+            if self._fake_pos is None:
+                self._fake_pos = (p[0], p[1])  # where it stopped
+            fp = self._fake_pos
+            self._fuse((IP,), (1.0,), fp[0] - p[0], _FAKE_POS_REST_VAR)
+            self._fuse((IP + 1,), (1.0,), fp[1] - p[1], _FAKE_POS_REST_VAR)
+            fused = True
+        else:
+            self._fake_pos = None
+        if fused:
+            self._inject()
 
     # ---------------------------------------------------------------- fusion -----------
     def _ratio(self, i: int, nu: float, r: float, gate: float) -> float:
@@ -306,6 +371,7 @@ class Ekf:
             return
         now = self._time_us
         self._t_good_fix = now
+        self._corr_h_var = fix.eph_m * fix.eph_m
         sig_h = max(pr.gps_pos_noise_m, fix.eph_m)
         sig_v = max(pr.gps_pos_noise_m, fix.epv_m)
         r_h, r_v = sig_h * sig_h, sig_v * sig_v
@@ -327,10 +393,23 @@ class Ekf:
         r_vel_t = max(self._ratio(IV + i, nu[3 + i], r_vel, g_v) for i in range(3))
         rh = max(r_n, r_e)
         self._ratios[0], self._ratios[1], self._ratios[2] = rh, r_d, r_vel_t
+        P = self._P
+        s_vd = float(P[IV + 2, IV + 2]) + r_vel
+        self._vacc.on_vertical_velocity(-nu[5] / math.sqrt(s_vd), now)  # > 0: falling
+        self._pre.vel_d(nu[5], now)
+        bad = self._bad_acc
+        if self._vacc.reset_due(now):  # EKF2: height and its rate to the measurement
+            self._p[2], self._v[2] = d, vd
+            self._reset_states((IP + 2,), r_v)
+            self._reset_states((IV + 2,), r_vel)
+            self._hist.clear()
+            self._t_pos_fused = self._t_vel_fused = now
+            return
         fused = False
-        if r_vel_t <= 1.0:
+        if r_vel_t <= 1.0 or bad:
             for i in range(3):
-                self._fuse((IV + i,), (1.0,), nu[3 + i], r_vel)
+                s_i = float(P[IV + i, IV + i]) + r_vel
+                self._fuse((IV + i,), (1.0,), limit_to_gate(nu[3 + i], s_i, g_v), r_vel)
             self._t_vel_fused = now
             fused = True
         if rh <= 1.0:
@@ -340,8 +419,10 @@ class Ekf:
             fused = True
         else:
             self._n_pos_rej += 1
-        if r_d <= 1.0:
-            self._fuse((IP + 2,), (1.0,), nu[2], r_v)
+        if r_d <= 1.0 or bad:
+            s_d = float(P[IP + 2, IP + 2]) + r_v
+            self._fuse((IP + 2,), (1.0,), limit_to_gate(nu[2], s_d, g_p), r_v)
+            r_d = min(r_d, 1.0) if bad else r_d
         if rh <= 1.0 and r_d <= 1.0:
             self._t_pos_fused = now
         if fused or r_d <= 1.0:
@@ -410,7 +491,10 @@ class Ekf:
         s_var = float(P[IP + 2, IP + 2] + P[IBB, IBB] - 2.0 * P[IP + 2, IBB]) + r
         ratio = nu * nu / (pr.baro_gate_sd**2 * s_var)
         self._ratios[3] = ratio
-        if ratio <= 1.0:
+        self._vacc.on_height(nu / math.sqrt(s_var), self._time_us)  # > 0: falling
+        self._pre.hgt(nu, self._time_us)
+        if ratio <= 1.0 or self._bad_acc:
+            nu = limit_to_gate(nu, s_var, pr.baro_gate_sd)
             self._fuse((IP + 2, IBB), (-1.0, 1.0), nu, r)
             self._inject()
             self._t_baro_fused = self._time_us
@@ -462,6 +546,7 @@ class Ekf:
         s_var = float(np.dot(coef, ph)) + r
         ratio = nu * nu / (pr.heading_gate_sd**2 * s_var)
         self._ratios[4] = ratio
+        self._pre.yaw(nu, self._time_us)
         if ratio <= 1.0:
             self._fuse((ITH, ITH + 1, ITH + 2), coef, nu, r)
             self._inject()
@@ -516,6 +601,19 @@ class Ekf:
             return (rw * n, rx * n, ry * n, rz * n), rates
         return self._q, rates
 
+    @property
+    def bad_vertical_accel(self) -> bool:
+        """EKF2's bad_acc_vertical fault flag (see estimation/ekf_health.py)."""
+        return self._bad_acc
+
+    def preflight_fault(self) -> str | None:
+        """Why the estimate is not fit to arm on (PX4's EKF preflight checks), or None."""
+        if not (self._tilt_aligned and self._yaw_aligned):
+            return "estimate not aligned"
+        if self._bad_acc:
+            return "vertical acceleration inconsistent (impact or clipping)"
+        return self._pre.fault()
+
     def status(self) -> EkfStatus:
         r = self._ratios
         return EkfStatus(
@@ -552,7 +650,7 @@ class Ekf:
         roll, pitch, yaw = euler_from_quat(q)
         g, a = acc.gyro, acc.accel
         d = self._sig
-        eph = math.sqrt(d[IP] + d[IP + 1])
+        eph = math.sqrt(d[IP] + d[IP + 1] + self._corr_h_var)
         epv = math.sqrt(d[IP + 2])
         evh = math.sqrt(d[IV] + d[IV + 1])
         tilt = math.sqrt(d[ITH] + d[ITH + 1])

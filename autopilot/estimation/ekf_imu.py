@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from autopilot.estimation.ekf_health import ACCEL_CLIP_M_S2 as _CLIP
 from autopilot.msg.sensors import ImuSample
 
 _MAX_DT_S = 0.05
@@ -20,6 +21,7 @@ class ImuAccumulator:
 
     __slots__ = (
         "accel",
+        "clipped",
         "dax",
         "day",
         "daz",
@@ -37,6 +39,9 @@ class ImuAccumulator:
         self.dvx = self.dvy = self.dvz = 0.0
         self.dt_s = 0.0
         self.n = 0
+        self.clipped = 0
+        self.clipped = 0
+        """Samples of this interval with an axis at the accelerometer's full scale."""
         self.last_us: int | None = None
         self.gyro: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.accel: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -67,6 +72,8 @@ class ImuAccumulator:
         self.dvz += a[2] * dt
         self.dt_s += dt
         self.n += 1
+        if abs(a[0]) > _CLIP or abs(a[1]) > _CLIP or abs(a[2]) > _CLIP:
+            self.clipped += 1
         return True
 
     def clear(self) -> None:
@@ -74,3 +81,4 @@ class ImuAccumulator:
         self.dvx = self.dvy = self.dvz = 0.0
         self.dt_s = 0.0
         self.n = 0
+        self.clipped = 0

@@ -94,6 +94,14 @@ class NavEstimator:
         q, rates = self.ekf.attitude_and_rates()
         return inner_view(q, rates)
 
+    def set_at_rest(self, at_rest: bool) -> None:
+        """The commander's land detector says the vehicle stands still on the ground."""
+        self.ekf.set_at_rest(at_rest)
+
+    def preflight_fault(self) -> str | None:
+        """Why the estimate is not fit to arm on, or None (PX4's EKF preflight checks)."""
+        return self.ekf.preflight_fault()
+
     def status(self) -> EkfStatus:
         """The EKF's innovation ratios and aiding state."""
         return self.ekf.status()

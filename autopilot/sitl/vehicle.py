@@ -215,6 +215,7 @@ class Vehicle:
         # the configured airframe's drag over mass (parameters, not the plant's truth)
         self.wind_estimator = DragWindEstimator(configured_drag_per_mass_1_s(self.params))
         self.commander = Commander(self.params, config.home)
+        self.commander.estimator_fault = self._estimator_fault
         self.cascade = ControlCascade(self.params)
         self.hover_thrust_estimator = HoverThrustEstimator(self.params)
         self.failures = VehicleFaults(self, config.seed)
@@ -375,6 +376,7 @@ class Vehicle:
         if breach is not None:
             self.commander.on_geofence_breach(breach, est, now)
         self.setpoint = self.commander.update(est, now, self.cascade.thrust_target)
+        self.nav.set_at_rest(self.commander.land_detector.at_rest)  # the stack's own signal
         if self.commander.armed and not was_armed:
             self.cascade.reset()
         self.cascade.armed = self.commander.armed
@@ -502,6 +504,10 @@ class Vehicle:
     def _on_param_change(self, name: str, value: float) -> None:
         if name == "SYS_EST_TRUTH":
             self._select_estimator(round(value) == 1)
+
+    def _estimator_fault(self) -> str | None:
+        """The EKF's preflight verdict, unless the stack flies on truth (SYS_EST_TRUTH)."""
+        return None if self.estimator is self.truth_override else self.nav.preflight_fault()
 
     def _select_estimator(self, truth: bool) -> None:
         """SYS_EST_TRUTH changed: fly on truth, or on the NavEstimator again, from now on."""

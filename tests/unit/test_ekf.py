@@ -203,7 +203,11 @@ def test_tracks_a_5_m_s_straight_leg_within_a_metre(seed: int) -> None:
     for r in leg:
         assert abs(r.est.vel_ned_m_s[0] - 5.0) < 0.15
         assert r.est.local_position_valid and r.est.global_position_valid
-        assert r.est.eph_m < 1.0
+        # eph now carries the receiver's correlated error (its own eph, ~0.9-1.0 m here),
+        # which fusing fixes as if white cannot remove: it used to read < 1.0 m from the
+        # covariance alone while the error reached 1.5 m; now it bounds the error honestly
+        assert 0.5 < r.est.eph_m < 1.5
+        assert h_err(r) < 2.0 * r.est.eph_m
 
 
 def test_estimate_stays_close_to_the_receiver_it_follows() -> None:
