@@ -117,7 +117,7 @@ class PreflightInnovations:
         self._t[i] = now_us
         if last < 0:
             return nu
-        a = min(1.0, (now_us - last) * 1e-6 / PREFLIGHT_TAU_S)
+        a = min(1.0, max(0.0, (now_us - last) * 1e-6 / PREFLIGHT_TAU_S))
         return old + a * (nu - old)
 
     def vel_d(self, nu: float, now_us: int) -> None:

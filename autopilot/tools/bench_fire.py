@@ -45,6 +45,7 @@ from autopilot.lib.config_error import ConfigError
 from autopilot.sitl.flight_log import COLUMNS
 from autopilot.tools.coverage import achieved_coverage, planned_coverage, survey_lines
 from autopilot.tools.detection_truth import ScoredDetection, join_truth
+from autopilot.tools.eph_honesty import eph_honesty
 from sim.world import Scenario, ScenarioError, load_scenario
 
 FloatArray = npt.NDArray[np.float64]
@@ -356,6 +357,10 @@ class RunResult:
     receiver_eph_at_detection_mean_m: float
     residual: ErrorStats
     """|(reported - true) - (estimate - truth)| at the detections, m."""
+    eph_ratio_median: float
+    """Median over the flight of |estimate - truth| / eph (tools/eph_honesty.py)."""
+    eph_within_2x: float
+    """Fraction of the flight with |estimate - truth| < 2 eph."""
     coverage_achieved: float
     coverage_planned: float
     sim_s: float
@@ -384,6 +389,7 @@ def score_flight(
     t_conf = first_confirmed_fire_s(flight.records)
     counts = track_counts(flight.records)
     cov = achieved_coverage(flight.log, area)
+    honesty = eph_honesty(flight.log, flight.est_eph_m)
     return RunResult(
         variant=variant,
         seed=seed,
@@ -404,6 +410,8 @@ def score_flight(
         est_error_at_detection=error_stats(g.est_error_m),
         receiver_eph_at_detection_mean_m=_mean(g.receiver_eph_m),
         residual=error_stats(g.residual_m),
+        eph_ratio_median=honesty.median_error_over_eph,
+        eph_within_2x=honesty.within_2eph_fraction,
         coverage_achieved=cov.fraction,
         coverage_planned=planned,
         sim_s=flight.sim_s,
@@ -452,6 +460,10 @@ class VariantSummary:
     receiver_eph_at_detection_m: float
     residual: ErrorStats
     """Pooled residual statistics."""
+    eph_ratio_median: float
+    """Median over runs of the per-run median |estimate - truth| / eph."""
+    eph_within_2x: float
+    """Mean over runs of the fraction of the flight with |estimate - truth| < 2 eph."""
     coverage_achieved: float
     """Mean over runs."""
     coverage_planned: float
@@ -494,6 +506,8 @@ def summarize_variant(
         est_error_at_detection_m=mean([r.est_error_at_detection.mean_m for r in runs]),
         receiver_eph_at_detection_m=mean([r.receiver_eph_at_detection_mean_m for r in runs]),
         residual=error_stats(residuals),
+        eph_ratio_median=med("eph_ratio_median"),
+        eph_within_2x=mean([r.eph_within_2x for r in runs]),
         coverage_achieved=mean([r.coverage_achieved for r in runs]),
         coverage_planned=mean([r.coverage_planned for r in runs]),
         sim_s=mean([r.sim_s for r in runs]),
@@ -531,6 +545,8 @@ def format_table(summaries: Sequence[VariantSummary]) -> str:
         ("estimate's eph at detection, m", lambda s: f(s.est_eph_at_detection_m, ".2f")),
         ("|estimate - truth| at detection, m", lambda s: f(s.est_error_at_detection_m, ".2f")),
         ("receiver eph at detection, m", lambda s: f(s.receiver_eph_at_detection_m, ".2f")),
+        ("flight |estimate - truth| / eph, median", lambda s: f(s.eph_ratio_median, ".2f")),
+        ("flight share with error < 2 eph, %", lambda s: f(100.0 * s.eph_within_2x)),
         ("geolocation residual mean, m", lambda s: f(s.residual.mean_m, ".2f")),
         ("geolocation residual p95, m", lambda s: f(s.residual.p95_m, ".2f")),
         ("coverage achieved, %", lambda s: f(100.0 * s.coverage_achieved)),
