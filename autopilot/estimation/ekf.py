@@ -18,9 +18,15 @@ An error-state (multiplicative) Kalman filter in the style of PX4's EKF2, sized 
 * **GNSS glitches**: a fix whose position fails the gate is not fused; velocity still is.
   Only if position keeps failing for 7 s (PX4's reset_timeout_max) while the receiver
   reports a good fix does the filter accept the receiver and reset to it.
+* **At rest and after impacts** (estimation/ekf_health.py): zero-velocity and fake-position
+  fusion while the land detector says at rest and GNSS is silent; a bad vertical accel
+  (clipping, or an impact the IMU did not resolve) inflates the accel noise, fuses vertical
+  innovations limited to the gate and resets the height; :meth:`Ekf.preflight_fault` is
+  what arming checks.
 * **Validity** comes from the covariance: horizontal position valid while
-  sqrt(P_nn + P_ee) < COM_POS_FS_EPH and sqrt(P_vn + P_ve) < COM_VEL_FS_EVH and horizontal
-  aiding is younger than EKF2_NOAID_TOUT. eph/epv in the Estimate are sqrt(P_nn + P_ee) and
+  eph < COM_POS_FS_EPH and sqrt(P_vn + P_ve) < COM_VEL_FS_EVH and horizontal aiding is
+  younger than EKF2_NOAID_TOUT. eph/epv in the Estimate are sqrt(P_nn + P_ee + eph_fix^2)
+  (the receiver's correlated error, which fusing fixes as if white cannot remove) and
   sqrt(P_dd).
 
 Between predictions :meth:`Ekf.estimate` extrapolates attitude and velocity with the
@@ -398,7 +404,9 @@ class Ekf:
         self._vacc.on_vertical_velocity(-nu[5] / math.sqrt(s_vd), now)  # > 0: falling
         self._pre.vel_d(nu[5], now)
         bad = self._bad_acc
-        if self._vacc.reset_due(now):  # EKF2: height and its rate to the measurement
+        if self._vacc.reset_due(now):
+            # EKF2: height and its rate to the measurement (this fix is used for that only);
+            # the baro offset is kept, the baro having been right all along
             self._p[2], self._v[2] = d, vd
             self._reset_states((IP + 2,), r_v)
             self._reset_states((IV + 2,), r_vel)
@@ -419,13 +427,13 @@ class Ekf:
             fused = True
         else:
             self._n_pos_rej += 1
-        if r_d <= 1.0 or bad:
+        d_fused = r_d <= 1.0 or bad  # a bad vertical accel: fused, limited to the gate
+        if d_fused:
             s_d = float(P[IP + 2, IP + 2]) + r_v
             self._fuse((IP + 2,), (1.0,), limit_to_gate(nu[2], s_d, g_p), r_v)
-            r_d = min(r_d, 1.0) if bad else r_d
-        if rh <= 1.0 and r_d <= 1.0:
+        if rh <= 1.0 and d_fused:
             self._t_pos_fused = now
-        if fused or r_d <= 1.0:
+        if fused or d_fused:
             self._inject()
         # the receiver has been consistently "wrong" for too long: believe it (PX4)
         reset_us = _GNSS_RESET_S * 1e6
