@@ -458,7 +458,7 @@ class Commander:
         )
         self._last_us = now_us
         self._est = est
-        if not self.home.valid and est.global_position_valid:
+        if not self.home.valid and est.global_position_valid and self.estimator_fault() is None:
             self.home.set(est.pos_ned_m, est.yaw_rad)
         was_landed = self.land_detector.landed
         landed = self.land_detector.update(
