@@ -18,9 +18,15 @@ An error-state (multiplicative) Kalman filter in the style of PX4's EKF2, sized 
 * **GNSS glitches**: a fix whose position fails the gate is not fused; velocity still is.
   Only if position keeps failing for 7 s (PX4's reset_timeout_max) while the receiver
   reports a good fix does the filter accept the receiver and reset to it.
+* **At rest and after impacts** (estimation/ekf_health.py): zero-velocity and fake-position
+  fusion while the land detector says at rest and GNSS is silent; a bad vertical accel
+  (clipping, or an impact the IMU did not resolve) inflates the accel noise, fuses vertical
+  innovations limited to the gate and resets the height; :meth:`Ekf.preflight_fault` is
+  what arming checks.
 * **Validity** comes from the covariance: horizontal position valid while
-  sqrt(P_nn + P_ee) < COM_POS_FS_EPH and sqrt(P_vn + P_ve) < COM_VEL_FS_EVH and horizontal
-  aiding is younger than EKF2_NOAID_TOUT. eph/epv in the Estimate are sqrt(P_nn + P_ee) and
+  eph < COM_POS_FS_EPH and sqrt(P_vn + P_ve) < COM_VEL_FS_EVH and horizontal aiding is
+  younger than EKF2_NOAID_TOUT. eph/epv in the Estimate are sqrt(P_nn + P_ee + eph_fix^2)
+  (the receiver's correlated error, which fusing fixes as if white cannot remove) and
   sqrt(P_dd).
 
 Between predictions :meth:`Ekf.estimate` extrapolates attitude and velocity with the
@@ -36,9 +42,18 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from autopilot.estimation.ekf_health import (
+    BADACC_PNOISE_M_S2,
+    PreflightInnovations,
+    VerticalAccelCheck,
+    limit_to_gate,
+)
 from autopilot.estimation.ekf_imu import ImuAccumulator
 from autopilot.estimation.ekf_kernels import default_kernels
 from autopilot.estimation.ekf_params import PARAMS, EkfParams
+from autopilot.estimation.ekf_quat import exp_times_quat as _exp_times_quat
+from autopilot.estimation.ekf_quat import quat_times_exp as _quat_times_exp
+from autopilot.estimation.ekf_quat import quat_to_rot as _quat_to_rot
 from autopilot.lib.geodesy import GeoOrigin, wrap_pi
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
 from autopilot.msg.estimate import Estimate, Quat, Vec3
@@ -70,6 +85,12 @@ _INIT_POS_D_SIGMA_M = 1.0
 _INIT_VEL_SIGMA_M_S = 0.5
 _INIT_YAW_SIGMA_RAD = 0.5
 _INIT_BARO_SIGMA_M = 1.0
+_REST_PERIOD_US = 200_000
+"""Zero-velocity and fake-position fusion at 5 Hz, as EKF2."""
+_ZVU_VAR = 0.2**2
+"""EKF2's zero-velocity observation variance (m/s)^2."""
+_FAKE_POS_REST_VAR = 0.01**2
+"""EKF2's fake-position variance at rest (0.01 m)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,57 +105,6 @@ class EkfStatus:
     gnss_aiding: bool
     gnss_pos_rejections: int
     gnss_resets: int
-
-
-def _quat_to_rot(
-    w: float, x: float, y: float, z: float
-) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """Row-major body->earth rotation matrix of a unit quaternion."""
-    return (
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - w * z),
-        2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y),
-        2.0 * (y * z + w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    )
-
-
-def _quat_times_exp(q: Quat, ax: float, ay: float, az: float) -> Quat:
-    """q (x) Exp(a): rotate by the body-frame rotation vector a, renormalised."""
-    w, x, y, z = q
-    ang = math.sqrt(ax * ax + ay * ay + az * az)
-    if ang < 1e-9:
-        c, s = 1.0, 0.5
-    else:
-        c, s = math.cos(0.5 * ang), math.sin(0.5 * ang) / ang
-    bx, by, bz = s * ax, s * ay, s * az
-    rw = w * c - x * bx - y * by - z * bz
-    rx = w * bx + x * c + y * bz - z * by
-    ry = w * by - x * bz + y * c + z * bx
-    rz = w * bz + x * by - y * bx + z * c
-    n = 1.0 / math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-    return rw * n, rx * n, ry * n, rz * n
-
-
-def _exp_times_quat(ax: float, ay: float, az: float, q: Quat) -> Quat:
-    """Exp(a) (x) q: rotate by the earth-frame rotation vector a, renormalised."""
-    w, x, y, z = q
-    ang = math.sqrt(ax * ax + ay * ay + az * az)
-    if ang < 1e-9:
-        c, s = 1.0, 0.5
-    else:
-        c, s = math.cos(0.5 * ang), math.sin(0.5 * ang) / ang
-    bx, by, bz = s * ax, s * ay, s * az
-    rw = c * w - bx * x - by * y - bz * z
-    rx = c * x + bx * w + by * z - bz * y
-    ry = c * y - bx * z + by * w + bz * x
-    rz = c * z + bx * y - by * x + bz * w
-    n = 1.0 / math.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-    return rw * n, rx * n, ry * n, rz * n
 
 
 # slot setters of the frozen Estimate: building through them skips the frozen __init__'s
@@ -206,6 +176,17 @@ class Ekf:
         self._ratios = [0.0, 0.0, 0.0, 0.0, 0.0]  # pos h, pos v, vel, hgt, mag
         self._n_pos_rej = 0
         self._n_resets = 0
+        self._vacc = VerticalAccelCheck()
+        self._pre = PreflightInnovations()
+        self._bad_acc = False
+        self._q_bad = np.zeros(N_STATES)
+        self._at_rest = False
+        self._t_rest_try = never
+        self._fake_pos: tuple[float, float] | None = None
+        self._corr_h_var = 0.0
+        """Variance of the receiver's time-correlated horizontal error (its last eph^2): the
+        filter follows it, fusing fixes as if white cannot average it out, so it is added
+        to the reported eph."""
 
     # ---------------------------------------------------------------- prediction -------
     def imu(self, s: ImuSample) -> None:
@@ -264,6 +245,8 @@ class Ekf:
             q[IBB] = pr.baro_offset_noise_m_rt_s**2 * dt
             self._q_diag = q
             self._q_dt = dt
+            self._q_bad = q.copy()
+            self._q_bad[IV : IV + 3] = (BADACC_PNOISE_M_S2 * dt) ** 2
         return self._q_diag
 
     def _predict(self) -> None:
@@ -272,6 +255,7 @@ class Ekf:
         bg, ba = self._bg, self._ba
         dax, day, daz = acc.dax - bg[0] * dt, acc.day - bg[1] * dt, acc.daz - bg[2] * dt
         dvx, dvy, dvz = acc.dvx - ba[0] * dt, acc.dvy - ba[1] * dt, acc.dvz - ba[2] * dt
+        clipped = acc.clipped > 0
         acc.clear()
         # rotation of the velocity increment during the interval (first order)
         dvx, dvy, dvz = (
@@ -296,15 +280,54 @@ class Ekf:
         self._q = _quat_times_exp(q, dax, day, daz)
         # covariance: P <- F P F^T + Q (autopilot/estimation/ekf_kernels.py)
         # (in place, symmetrised, variances kept positive; returns the variances)
+        # a clipped interval or a bad vertical accel: the increments are not trusted
+        now = self._time_us
+        qd = self._process_noise(dt)
+        self._bad_acc = self._vacc.update(now, clipped, round(1.0 / self.params.predict_period_s))
+        if self._bad_acc or clipped:
+            qd = self._q_bad
         self._sig = self._kern.predict(
-            self._P,
-            (r00, r01, r02, r10, r11, r12, r20, r21, r22),
-            (nx, ny, nz),
-            dt,
-            self._process_noise(dt),
+            self._P, (r00, r01, r02, r10, r11, r12, r20, r21, r22), (nx, ny, nz), dt, qd
         )
         self._n_pred += 1
-        self._hist.append((self._time_us, p[0], p[1], p[2], v[0], v[1], v[2]))
+        self._hist.append((now, p[0], p[1], p[2], v[0], v[1], v[2]))
+        if now - self._t_rest_try >= _REST_PERIOD_US:
+            self._rest_fusion(now)
+
+    def set_at_rest(self, at_rest: bool) -> None:
+        """The commander's land detector: the vehicle stands on the ground, not moving
+        (PX4's vehicle_land_detected.at_rest). Enables zero-velocity fusion."""
+        self._at_rest = at_rest
+
+    def _rest_fusion(self, now: int) -> None:
+        """EKF2's zero-velocity update and fake-position fusion at rest without GNSS, so that
+        the solution stays where the vehicle stands instead of integrating IMU errors.
+
+        In the air without aiding it dead-reckons as before (no fake position: EKF2 fuses one
+        with EKF2_NOAID_NOISE = 10 m there, which on a moving vehicle pulled the solution
+        back towards where aiding was lost, 50 m off after 15 s at 5 m/s, while its
+        covariance claimed 4 m); the position is invalid after EKF2_NOAID_TOUT anyway."""
+        self._t_rest_try = now
+        at_rest = self._at_rest
+        gnss_us = _GNSS_TIMEOUT_S * 1e6
+        fused = False
+        if at_rest and now - self._t_vel_fused > gnss_us:
+            v = self._v
+            for i in range(3):
+                self._fuse((IV + i,), (1.0,), -v[i], _ZVU_VAR)
+            fused = True
+        if at_rest and now - self._t_hpos_fused > gnss_us:
+            p = self._p
+            if self._fake_pos is None:
+                self._fake_pos = (p[0], p[1])  # where it stopped
+            fp = self._fake_pos
+            self._fuse((IP,), (1.0,), fp[0] - p[0], _FAKE_POS_REST_VAR)
+            self._fuse((IP + 1,), (1.0,), fp[1] - p[1], _FAKE_POS_REST_VAR)
+            fused = True
+        else:
+            self._fake_pos = None
+        if fused:
+            self._inject()
 
     # ---------------------------------------------------------------- fusion -----------
     def _ratio(self, i: int, nu: float, r: float, gate: float) -> float:
@@ -354,6 +377,7 @@ class Ekf:
             return
         now = self._time_us
         self._t_good_fix = now
+        self._corr_h_var = fix.eph_m * fix.eph_m
         sig_h = max(pr.gps_pos_noise_m, fix.eph_m)
         sig_v = max(pr.gps_pos_noise_m, fix.epv_m)
         r_h, r_v = sig_h * sig_h, sig_v * sig_v
@@ -375,10 +399,25 @@ class Ekf:
         r_vel_t = max(self._ratio(IV + i, nu[3 + i], r_vel, g_v) for i in range(3))
         rh = max(r_n, r_e)
         self._ratios[0], self._ratios[1], self._ratios[2] = rh, r_d, r_vel_t
+        P = self._P
+        s_vd = float(P[IV + 2, IV + 2]) + r_vel
+        self._vacc.on_vertical_velocity(-nu[5] / math.sqrt(s_vd), now)  # > 0: falling
+        self._pre.vel_d(nu[5], now)
+        bad = self._bad_acc
+        if self._vacc.reset_due(now):
+            # EKF2: height and its rate to the measurement (this fix is used for that only);
+            # the baro offset is kept, the baro having been right all along
+            self._p[2], self._v[2] = d, vd
+            self._reset_states((IP + 2,), r_v)
+            self._reset_states((IV + 2,), r_vel)
+            self._hist.clear()
+            self._t_pos_fused = self._t_vel_fused = now
+            return
         fused = False
-        if r_vel_t <= 1.0:
+        if r_vel_t <= 1.0 or bad:
             for i in range(3):
-                self._fuse((IV + i,), (1.0,), nu[3 + i], r_vel)
+                s_i = float(P[IV + i, IV + i]) + r_vel
+                self._fuse((IV + i,), (1.0,), limit_to_gate(nu[3 + i], s_i, g_v), r_vel)
             self._t_vel_fused = now
             fused = True
         if rh <= 1.0:
@@ -388,11 +427,13 @@ class Ekf:
             fused = True
         else:
             self._n_pos_rej += 1
-        if r_d <= 1.0:
-            self._fuse((IP + 2,), (1.0,), nu[2], r_v)
-        if rh <= 1.0 and r_d <= 1.0:
+        d_fused = r_d <= 1.0 or bad  # a bad vertical accel: fused, limited to the gate
+        if d_fused:
+            s_d = float(P[IP + 2, IP + 2]) + r_v
+            self._fuse((IP + 2,), (1.0,), limit_to_gate(nu[2], s_d, g_p), r_v)
+        if rh <= 1.0 and d_fused:
             self._t_pos_fused = now
-        if fused or r_d <= 1.0:
+        if fused or d_fused:
             self._inject()
         # the receiver has been consistently "wrong" for too long: believe it (PX4)
         reset_us = _GNSS_RESET_S * 1e6
@@ -458,7 +499,10 @@ class Ekf:
         s_var = float(P[IP + 2, IP + 2] + P[IBB, IBB] - 2.0 * P[IP + 2, IBB]) + r
         ratio = nu * nu / (pr.baro_gate_sd**2 * s_var)
         self._ratios[3] = ratio
-        if ratio <= 1.0:
+        self._vacc.on_height(nu / math.sqrt(s_var), self._time_us)  # > 0: falling
+        self._pre.hgt(nu, self._time_us)
+        if ratio <= 1.0 or self._bad_acc:
+            nu = limit_to_gate(nu, s_var, pr.baro_gate_sd)
             self._fuse((IP + 2, IBB), (-1.0, 1.0), nu, r)
             self._inject()
             self._t_baro_fused = self._time_us
@@ -510,6 +554,7 @@ class Ekf:
         s_var = float(np.dot(coef, ph)) + r
         ratio = nu * nu / (pr.heading_gate_sd**2 * s_var)
         self._ratios[4] = ratio
+        self._pre.yaw(nu, self._time_us)
         if ratio <= 1.0:
             self._fuse((ITH, ITH + 1, ITH + 2), coef, nu, r)
             self._inject()
@@ -564,6 +609,19 @@ class Ekf:
             return (rw * n, rx * n, ry * n, rz * n), rates
         return self._q, rates
 
+    @property
+    def bad_vertical_accel(self) -> bool:
+        """EKF2's bad_acc_vertical fault flag (see estimation/ekf_health.py)."""
+        return self._bad_acc
+
+    def preflight_fault(self) -> str | None:
+        """Why the estimate is not fit to arm on (PX4's EKF preflight checks), or None."""
+        if not (self._tilt_aligned and self._yaw_aligned):
+            return "estimate not aligned"
+        if self._bad_acc:
+            return "vertical acceleration inconsistent (impact or clipping)"
+        return self._pre.fault()
+
     def status(self) -> EkfStatus:
         r = self._ratios
         return EkfStatus(
@@ -600,7 +658,7 @@ class Ekf:
         roll, pitch, yaw = euler_from_quat(q)
         g, a = acc.gyro, acc.accel
         d = self._sig
-        eph = math.sqrt(d[IP] + d[IP + 1])
+        eph = math.sqrt(d[IP] + d[IP + 1] + self._corr_h_var)
         epv = math.sqrt(d[IP + 2])
         evh = math.sqrt(d[IV] + d[IV + 1])
         tilt = math.sqrt(d[ITH] + d[ITH + 1])
