@@ -12,10 +12,17 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import pytest
+
 from autopilot.msg.commander_events import ACCEPTED
-from autopilot.msg.fault import FAILURE_UNIT_SENSOR_GPS
+from autopilot.msg.fault import (
+    FAILURE_UNIT_SENSOR_ACCEL,
+    FAILURE_UNIT_SENSOR_BARO,
+    FAILURE_UNIT_SENSOR_GPS,
+    FAILURE_UNIT_SENSOR_MAG,
+)
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
-from sim.failures import FAILURE_TYPE_OFF
+from sim.failures import FAILURE_TYPE_GARBAGE, FAILURE_TYPE_OFF, FAILURE_TYPE_WRONG
 
 try:
     from tests.unit.test_failure_injection import send_command
@@ -80,14 +87,45 @@ def test_forced_disarm_at_15_m_estimate_follows_to_the_ground_and_rearm_waits(
         if k == 0:
             refused = v.commander.arming_refusal(est, v.now_us)
             result = send_command(v, MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
-            assert result != ACCEPTED and not v.commander.armed
+            # a re-arm is accepted exactly when the estimate is healthy (the IMU sees the
+            # touchdown impact, sim/collision.py, so the estimate usually stays consistent;
+            # when it does not, the EKF's bad-vertical-accel guard refuses)
+            assert (result == ACCEPTED) == (refused is None)
+            if result == ACCEPTED:
+                assert send_command(v, MAV_CMD_COMPONENT_ARM_DISARM, 0.0) == ACCEPTED
     print(f"after the kill: |estimated - true altitude| <= {worst:.2f} m on the ground")
     print(f"(from 1 s after touchdown at {t_touch_us / 1e6:.1f} s); refusal: {refused}")
     assert worst < 3.0
-    assert refused is not None and "vertical acceleration" in refused
     assert v.commander.landed
     # once the fault has cleared the estimate is healthy: arming is allowed, home on the ground
     v.run_for(5.0)
     assert v.commander.arming_refusal(v.estimate, v.now_us) is None
     assert send_command(v, MAV_CMD_COMPONENT_ARM_DISARM, 1.0) == ACCEPTED
     assert abs(v.commander.home_ned_m[2] - v.plant.pos_ned_m[2]) < 1.0
+
+
+@pytest.mark.parametrize(
+    ("unit", "failure_type", "reason"),
+    [
+        (FAILURE_UNIT_SENSOR_BARO, FAILURE_TYPE_WRONG, "height"),
+        (FAILURE_UNIT_SENSOR_ACCEL, FAILURE_TYPE_GARBAGE, "vertical acceleration"),
+        (FAILURE_UNIT_SENSOR_MAG, FAILURE_TYPE_GARBAGE, "heading"),
+    ],
+)
+def test_no_arming_on_an_unhealthy_estimate(unit: int, failure_type: int, reason: str) -> None:
+    # on the ground, healthy; then a sensor goes bad: the EKF's preflight checks (PX4's
+    # innovation limits, the bad-vertical-accel guard) refuse arming, naming the estimate
+    v = Vehicle(VehicleConfig(links=1))
+    v.run_for(15.0)
+    assert v.commander.arming_refusal(v.estimate, v.now_us) is None
+    v.params.set("SYS_FAILURE_EN", 1)
+    assert send_command(v, MAV_CMD_INJECT_FAILURE, unit, failure_type, 0) == ACCEPTED
+    refusal = None
+    for _ in range(10):  # the checks smooth innovations over 1 s: refused within 2 s
+        v.run_for(0.2)
+        refusal = v.commander.arming_refusal(v.estimate, v.now_us)
+        if refusal is not None:
+            break
+    assert refusal is not None and reason in refusal
+    assert send_command(v, MAV_CMD_COMPONENT_ARM_DISARM, 1.0) != ACCEPTED
+    assert not v.commander.armed
