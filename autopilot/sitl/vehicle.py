@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -29,7 +28,6 @@ from autopilot.estimation.battery import BatteryEstimator
 from autopilot.estimation.ekf import Ekf, EkfParams
 from autopilot.estimation.estimator import DragWindEstimator, NavEstimator
 from autopilot.lib.clock import US_PER_S, RateDivider, SimClock
-from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
 from autopilot.lib.rotation import euler_from_quat
 from autopilot.mavlink.camera_component import MAV_COMP_ID_CAMERA, CameraComponent
 from autopilot.mavlink.endpoint import LinkEndpoint
@@ -78,43 +76,31 @@ from autopilot.sitl.fault_adapter import VehicleFaults
 from autopilot.sitl.flight_log import FlightLog
 from autopilot.sitl.maps import nav_map_from_scenario
 from autopilot.sitl.payload_sim import PayloadSim
+from autopilot.sitl.run_logs import save_run_logs
 from autopilot.sitl.telemetry_adapter import StackTelemetryView
 from autopilot.sitl.truth_override import TruthOverride
-from sim.battery_monitor import BatteryMonitor, BatteryMonitorParams
+from autopilot.sitl.vehicle_config import (
+    EKF_AUX_RATE_HZ,
+    ESC_TELEMETRY_RATE_HZ,
+    FAST_DT_S,
+    FAST_DT_US,
+    OUTER_RATE_HZ,
+    SLOW_SENSOR_RATE_HZ,
+    WIND_EST_RATE_HZ,
+    VehicleConfig,
+    fire_model,
+)
+from sim.battery_monitor import BatteryMonitor
 from sim.collision import Collision, ObstacleContact
-from sim.esc_telemetry import EscTelemetry, EscTelemetryParams
-from sim.gnss_receiver import GnssReceiver, GnssReceiverParams
+from sim.esc_telemetry import EscTelemetry
+from sim.gnss_receiver import GnssReceiver
 from sim.plant import PlantState, initial_state, stepper
-from sim.sensors import SensorParams, SensorSuite
-from sim.vehicle_params import DEFAULT_VEHICLE, VehicleParams
+from sim.sensors import SensorSuite
 from sim.wind import WindModel, scenario_wind_params
-from sim.world import Scenario, World, default_scenario
+from sim.world import World
 
 if TYPE_CHECKING:
-    from sim.fire import FireModel
-
-FAST_RATE_HZ = 250
-OUTER_RATE_HZ = 50
-SLOW_SENSOR_RATE_HZ = 50
-EKF_AUX_RATE_HZ = 10
-"""Baro and mag samples go to the EKF at 5 Hz each, interleaved on a 10 Hz divider (each
-fusion costs ~40-60 us of numpy; the 50 Hz samples still feed HIGHRES_IMU and
-SCALED_PRESSURE). Height and heading change slowly; GNSS corrects both as well."""
-WIND_EST_RATE_HZ = 10
-ESC_TELEMETRY_RATE_HZ = 25
-"""ESC telemetry frames, each checked by the motor-failure detector (always on): ~10 us per
-frame for both in the tick, so 50 Hz cost ~8 % of lockstep speed and 25 Hz ~1 %; detection
-takes 140 ms instead of 120 ms (FD_ACT_MOT_TOUT 80 ms + spin-down + a frame). Checked
-on the slow-sensor ticks."""
-# The power module is read, and the battery estimate updated, on the aux divider (10 Hz:
-# the failsafe judges the level at 5 Hz, the estimate's filters have 0.5-1 s time constants).
-GNSS_RECEIVER = GnssReceiverParams()
-"""The vehicle's receiver: 10 Hz with 100 ms latency; each fix costs ~100 us in the
-receiver and ~140 us in the EKF (5 Hz would halve both, as PX4's Gazebo GPS plugin)."""
-FIRE_LOG_PERIOD_S = 10.0
-"""fire.npz keeps the fire's state every this many seconds (the report's perimeters)."""
-FAST_DT_US = US_PER_S // FAST_RATE_HZ
-_FAST_DT_S = FAST_DT_US / US_PER_S
+    pass
 
 MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_CMD_COMPONENT_ARM_DISARM = 400
@@ -124,53 +110,6 @@ MAV_TYPE_GCS = 6
 SEV_CRITICAL = 2
 BATTERY_REPORT_HZ = 5
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-def _fire_model(scenario: Scenario, seed: np.random.SeedSequence) -> FireModel | None:
-    """The scenario's fire (arrival times computed once, ~0.3 s per km^2), or None."""
-    if scenario.fire is None:
-        return None
-    from sim.fire import FireModel  # here: it pulls in scipy.sparse (~0.3 s of start-up)
-
-    return FireModel(scenario.fire, scenario, np.random.default_rng(seed))
-
-
-@dataclass(frozen=True, slots=True)
-class VehicleConfig:
-    """Everything that fixes a run: identity, home, airframe, seed, preloaded plans."""
-
-    instance: int = 0
-    home: GeoOrigin = PX4_SITL_HOME
-    vehicle: VehicleParams = DEFAULT_VEHICLE
-    sensors: SensorParams = field(default_factory=SensorParams)
-    seed: int = 0
-    links: int = 2
-    auto_start: bool = False  # arm and start the stored mission once arming checks pass
-    scenario: Scenario = field(default_factory=default_scenario)
-    """The world (obstacles, GPS-degraded areas, wind, seed). Its map is laid about
-    ``home``: a scenario whose home differs is moved there (see :meth:`run_scenario`)."""
-    gnss: GnssReceiverParams = GNSS_RECEIVER
-    scenario_path: Path | None = None
-    """The file ``scenario`` was read from (None: the shipped default or built in code);
-    written to the log's run.json so that the flight report draws the same map."""
-    battery_monitor: BatteryMonitorParams = field(default_factory=BatteryMonitorParams)
-    esc_telemetry: EscTelemetryParams = field(default_factory=EscTelemetryParams)
-
-    @property
-    def run_scenario(self) -> Scenario:
-        """The scenario with ``home`` as its origin (obstacles keep their NED offsets)."""
-        sc = self.scenario
-        return sc if sc.home == self.home else replace(sc, home=self.home)
-
-    @property
-    def seed_sequence(self) -> np.random.SeedSequence:
-        """Every generator of the run spawns from SeedSequence([seed, scenario seed]):
-        the same pair gives the same flight, changing either changes every process."""
-        return np.random.SeedSequence([self.seed, self.scenario.seed])
-
-    @property
-    def sysid(self) -> int:
-        return 1 + self.instance
 
 
 class Vehicle:
@@ -250,7 +189,7 @@ class Vehicle:
         """Upload checks, fence check and reroute: link -> manager -> commander."""
         self.geofence.set_zones(self.mission_manager.zones)
         self.payload_sim = PayloadSim(
-            _fire_model(scenario, fire_seed),
+            fire_model(scenario, fire_seed),
             np.random.default_rng(camera_seed),
             self.world.terrain_height_m,
         )
@@ -262,7 +201,7 @@ class Vehicle:
         as the a-priori map the vehicle carries: exact, and flat in the shipped scenarios)."""
         self.commander.attach_fire_payload(self.payload.tracker, self.payload.gimbal)
         self.commander.commands.path_check = partial(path_through_obstacle, obstacles)
-        self.vibration = VibrationMonitor(_FAST_DT_S)
+        self.vibration = VibrationMonitor(FAST_DT_S)
         """The stack's vibration and clipping check on every IMU sample (VIBRATION)."""
         self._vib_push = self.vibration.push
         self.telemetry = VehicleTelemetry(StackTelemetryView(self, self.vibration))
@@ -333,13 +272,13 @@ class Vehicle:
         now = self.clock.advance(FAST_DT_US)
         s = self.plant
         if self._wind_varies:
-            self.wind_ned_m_s = self.wind_model.sample(s.pos_ned_m, s.vel_ned_m_s, now, _FAST_DT_S)
+            self.wind_ned_m_s = self.wind_model.sample(s.pos_ned_m, s.vel_ned_m_s, now, FAST_DT_S)
         contact = self.obstacle_contact
         prev = s
         s = self._step(
-            s, self.duty, _FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, contact.ground_d_m
+            s, self.duty, FAST_DT_S, self.wind_ned_m_s, self.failed_motor_mask, contact.ground_d_m
         )
-        s = contact.update(prev, s, now, _FAST_DT_S)
+        s = contact.update(prev, s, now, FAST_DT_S)
         if contact.pending:
             self._on_collisions(contact.take())
         self.plant = s
@@ -378,7 +317,7 @@ class Vehicle:
                 self._detected_mask = mask
                 cascade.failed_motor_mask = mask
         duty = cascade.update_inner(
-            estimator.inner(), self.battery_estimator.voltage_filtered_v, _FAST_DT_S
+            estimator.inner(), self.battery_estimator.voltage_filtered_v, FAST_DT_S
         )
         # a disarm (or kill) between outer ticks stops the motors at once
         self.duty = duty if self.commander.armed else NO_DUTY
@@ -661,39 +600,7 @@ class Vehicle:
 
     def save_logs(self, log_dir: Path, speedup: float | None = None) -> None:
         """Write the flight log and run.json (what the flight report needs) into log_dir."""
-        import json
-
-        log_dir.mkdir(parents=True, exist_ok=True)
-        self.log.save(log_dir)
-        cfg = self.config
-        home = cfg.home
-        path = cfg.scenario_path
-        meta = {
-            "scenario_path": str(path.resolve()) if path is not None else None,
-            "scenario_name": cfg.scenario.name,
-            "home": [home.lat_deg, home.lon_deg, home.alt_m],
-            "seed": cfg.seed,
-            "speedup": speedup,
-            "sim_time_s": self.now_us / US_PER_S,
-        }
-        (log_dir / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
-        from autopilot.payload.fire_detection import save_detections_csv
-
-        save_detections_csv(log_dir / "detections.csv", self.payload.tracker.records)
-        self.payload_sim.save_truth(log_dir)
-        fire = self.payload_sim.fire
-        from sim.fire import FireModel, save_fire_npz
-
-        if isinstance(fire, FireModel):
-            end_s = self.now_us / US_PER_S
-            times = np.arange(0.0, end_s + 1e-9, FIRE_LOG_PERIOD_S)
-            save_fire_npz(log_dir / "fire.npz", fire, times)
-        with (log_dir / "geofence.csv").open("w") as f:
-            f.write("time_s,zone,reason,kind,n_m,e_m,d_m\n")
-            for b in self.geofence.breach_log:
-                n, e, d = b.pos_ned_m
-                f.write(f"{b.time_us / US_PER_S:.3f},{b.zone},{b.reason},{b.kind},"
-                        f"{n:.2f},{e:.2f},{d:.2f}\n")  # fmt: skip
+        save_run_logs(self, log_dir, speedup)
 
     @property
     def landed_and_disarmed(self) -> bool:

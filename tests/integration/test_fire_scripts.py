@@ -23,7 +23,7 @@ import pytest
 from shapely.geometry import Point
 
 from autopilot.lib.geodesy import PX4_SITL_HOME
-from autopilot.sitl.vehicle import VehicleConfig, _fire_model
+from autopilot.sitl.vehicle_config import VehicleConfig, fire_model
 from sim.fire import FireModel
 from sim.world import load_scenario
 from tests.integration.vehicle_process import VehicleProcess, free_udp_port
@@ -43,7 +43,7 @@ def _scenario_fire() -> FireModel:
     """The fire the vehicle process flies over: the same scenario and seed stream."""
     cfg = VehicleConfig(seed=VEHICLE_SEED, scenario=load_scenario(SCENARIO))
     # the vehicle's fourth seed child is the fire's (Vehicle.__init__: sensor, gnss, wind, fire)
-    fire = _fire_model(cfg.run_scenario, cfg.seed_sequence.spawn(4)[3])
+    fire = fire_model(cfg.run_scenario, cfg.seed_sequence.spawn(4)[3])
     assert fire is not None
     return fire
 
