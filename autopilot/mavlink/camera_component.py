@@ -168,11 +168,13 @@ class CameraComponent:
         self._broadcast(_heartbeat())
 
     def heartbeat_frame(self, link: int) -> bytes:
-        """The camera's HEARTBEAT for ``link``, sent by the link right after the autopilot's
-        own (LinkEndpoint.add_heartbeat_follower): a client that starts listening always
-        meets the autopilot first. mavsdk_server (as in mavsdk-grpc 4.0) waits for the first
-        system it discovers to have an autopilot and, when the camera's beat came first,
-        never started its gRPC server."""
+        """The camera's HEARTBEAT for ``link``, sent by the link between two of the
+        autopilot's own (LinkEndpoint.add_heartbeat_follower): a client that starts
+        listening always meets the autopilot first, and the last beat of each datagram is
+        the autopilot's. mavsdk_server (as in mavsdk-grpc 4.0) waits for the first system
+        it discovers to have an autopilot and, when the camera's beat came first, never
+        started its gRPC server; pymavlink's ``set_mode`` (DroneKit) takes the mode path of
+        the last HEARTBEAT it received and crashed on the camera's."""
         return self._codecs[link].encode(_heartbeat())
 
     def report(

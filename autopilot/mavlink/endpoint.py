@@ -179,9 +179,10 @@ class LinkEndpoint:
 
     def add_heartbeat_follower(self, frame: Callable[[], bytes]) -> None:
         """Another component of this system (the camera) whose HEARTBEAT frame goes out
-        right after each scheduled autopilot HEARTBEAT, in the same datagram: clients that
-        wait for an autopilot in the first system they discover then never meet a system
-        without one."""
+        between two autopilot HEARTBEATs in the same datagram: clients that wait for an
+        autopilot in the first system they discover (mavsdk_server 4.0) never meet a
+        system without one, and clients that read the last HEARTBEAT of the system
+        (pymavlink's ``set_mode``) read the autopilot's."""
         self._beat_followers.append(frame)
 
     # ---- counters ------------------------------------------------------------------------
@@ -405,8 +406,9 @@ class LinkEndpoint:
                         frames.append(enc(m))
             except _ENCODE_ERRORS:
                 self.encode_errors += 1
-            if msg_id == HEARTBEAT_ID:
+            if msg_id == HEARTBEAT_ID and self._beat_followers:
                 frames.extend(follow() for follow in self._beat_followers)
+                self._close_heartbeat_pair(frames, sim_us, fast)
         if self._sink is not None:
             for fr in frames:
                 self._sink(fr)
@@ -414,6 +416,26 @@ class LinkEndpoint:
             sim_us if self._queue or params.pending else self.scheduler.next_due_us(sim_us)
         )
         return frames
+
+    def _close_heartbeat_pair(
+        self, frames: list[bytes], sim_us: int, fast: PayloadBuilders
+    ) -> None:
+        """The autopilot's HEARTBEAT once more after its followers' (1 Hz, off the hot path).
+
+        pymavlink's ``set_mode`` (DroneKit's ``vehicle.mode = ...``) reads the *last*
+        HEARTBEAT of the system, whatever its component: ending the datagram on the
+        camera's (MAV_AUTOPILOT_INVALID) sends it down the ArduPilot path, which crashes.
+        The autopilot's beat first (mavsdk_server) and last (pymavlink) serves both."""
+        try:
+            f = fast.get(HEARTBEAT_ID)
+            if f is not None:
+                frames.append(self.codec.encode_payload(HEARTBEAT_ID, f[1], f[0](sim_us)))
+                return
+            m = self._telemetry.build(HEARTBEAT_ID, sim_us)
+            if m is not None:
+                frames.append(self.codec.encode(m))
+        except _ENCODE_ERRORS:
+            self.encode_errors += 1
 
     def next_timer_us(self, sim_us: int) -> int:
         """Sim time at which ``outgoing`` next has something to send."""

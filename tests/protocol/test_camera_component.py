@@ -407,9 +407,10 @@ def test_the_vehicle_answers_for_its_camera_and_geotags_a_photo() -> None:
     assert "CAMERA_IMAGE_CAPTURED" in types(logged)  # the tlog has the camera's frames
 
 
-def test_the_camera_beats_right_after_the_autopilot_in_the_same_batch() -> None:
+def test_the_camera_beats_between_two_autopilot_beats_in_the_same_batch() -> None:
     # mavsdk_server (mavsdk-grpc 4.0) waits for the first system it discovers to have an
-    # autopilot: a client that starts listening must never meet the camera's beat first
+    # autopilot: a client that starts listening must never meet the camera's beat first;
+    # pymavlink's set_mode (DroneKit) reads the last HEARTBEAT: it must be the autopilot's
     from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 
     v = Vehicle(VehicleConfig(links=2))
@@ -423,5 +424,7 @@ def test_the_camera_beats_right_after_the_autopilot_in_the_same_batch() -> None:
             for i, comp in enumerate(beats):
                 if comp == 100:
                     assert i > 0 and beats[i - 1] == 1, beats
+                    assert i + 1 < len(beats) and beats[i + 1] == 1, beats
                     pairs += 1
+            assert not beats or beats[-1] == 1, beats
     assert pairs >= 2 * 5  # 1 Hz on both links
