@@ -60,6 +60,14 @@ SUBSTITUTIONS: dict[str, tuple[list[str] | None, str]] = {
         ["hexsitl", "run", "--scenario", "sim/scenarios/fire_survey.toml", "--exit-after", "1"],
         "my_area.toml stands for the user's own file: a shipped scenario instead",
     ),
+    "hexsitl run --scenario urban": (
+        ["hexsitl", "run", "--scenario", "urban", "--exit-after", "1"],
+        "real time and no end: one sim second proves the name loads and the vehicle starts",
+    ),
+    "hexsitl run --scenario fire_survey": (
+        ["hexsitl", "run", "--scenario", "fire_survey", "--exit-after", "1"],
+        "real time and no end: one sim second",
+    ),
     "hexsitl run --scenario FILE": (
         ["hexsitl", "run", "--scenario", "sim/scenarios/fire_survey.toml", "--exit-after", "1"],
         "FILE is a placeholder: a shipped scenario instead",
