@@ -23,6 +23,7 @@ from autopilot.mavlink.events import (
     PeerHeartbeat,
     VehicleMessage,
 )
+from autopilot.mavlink.log_transfer import LOG_TYPES, LogStore, LogTransfer
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.mission_transfer import ItemValidator, MissionTransfer, PlanValidator
 from autopilot.mavlink.param_protocol import ParamProtocol
@@ -153,6 +154,8 @@ class LinkEndpoint:
         self.missions = MissionTransfer(
             missions, validate_item, validate_plan, self.send, self.statustext
         )
+        self.logs = LogTransfer()
+        """Onboard log download; serves nothing until ``set_log_store``."""
         self._statustext_id = 0
         self.dropped = 0
         self.encode_errors = 0
@@ -170,6 +173,10 @@ class LinkEndpoint:
     def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
         """Route every raw frame in and out to ``sink`` (the runner's .tlog)."""
         self._sink = sink
+
+    def set_log_store(self, store: LogStore | None) -> None:
+        """Serve ``store``'s files over the log protocol (None: an empty list)."""
+        self.logs.set_store(store)
 
     def set_component_handler(self, compid: int, handler: ComponentHandler | None) -> None:
         """Hand messages targeted at ``compid`` of this system, and broadcast commands,
@@ -254,6 +261,9 @@ class LinkEndpoint:
             return self.missions.handle(msg, peer, wall_us)
         if t in _PARAM_TYPES:
             return self.params.handle(msg)
+        if t in LOG_TYPES:
+            self.logs.handle(msg)
+            return []
         if t == "COMMAND_LONG":
             p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6)
             req = CommandRequest(
@@ -384,6 +394,9 @@ class LinkEndpoint:
         params = self.params
         if params.pending:
             msgs.extend(params.due())
+        logs = self.logs
+        if logs.pending:
+            msgs.extend(logs.due(wall_us))
         frames: list[bytes] = []
         for m in msgs:
             try:
@@ -413,7 +426,9 @@ class LinkEndpoint:
             for fr in frames:
                 self._sink(fr)
         self.wake_us = (
-            sim_us if self._queue or params.pending else self.scheduler.next_due_us(sim_us)
+            sim_us
+            if self._queue or params.pending or logs.pending
+            else self.scheduler.next_due_us(sim_us)
         )
         return frames
 
@@ -439,7 +454,7 @@ class LinkEndpoint:
 
     def next_timer_us(self, sim_us: int) -> int:
         """Sim time at which ``outgoing`` next has something to send."""
-        if self._queue or self._frames or self.params.pending:
+        if self._queue or self._frames or self.params.pending or self.logs.pending:
             return sim_us
         return self.scheduler.next_due_us(sim_us)
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from autopilot.lib.clock import US_PER_S
 from autopilot.mavlink.tlog import TlogWriter
+from autopilot.sitl.log_store import DirectoryLogStore
 from autopilot.sitl.transport import LinkAddress, UdpLink
 from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
 
@@ -113,6 +114,7 @@ class Runner:
             options.log_dir.mkdir(parents=True, exist_ok=True)
             self.tlog = TlogWriter(options.log_dir / "flight.tlog")
             vehicle.set_frame_sink(self.frame_sink)
+            vehicle.set_log_store(DirectoryLogStore([self.tlog.path], self.tlog.flush))
 
     def frame_sink(self, frame: bytes) -> None:
         """Every MAVLink frame in and out, stamped on the sim clock from the start epoch."""

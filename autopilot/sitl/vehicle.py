@@ -40,6 +40,7 @@ from autopilot.mavlink.events import (
     PeerHeartbeat,
     VehicleMessage,
 )
+from autopilot.mavlink.log_transfer import LogStore
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.telemetry import VehicleTelemetry, VibrationMonitor
 from autopilot.msg.commander_events import (
@@ -418,6 +419,11 @@ class Vehicle:
         """Route every raw frame in and out of every link to ``sink`` (the .tlog)."""
         for link in self.links:
             link.set_frame_sink(sink)
+
+    def set_log_store(self, store: LogStore | None) -> None:
+        """The run's log files, served on every link (LOG_REQUEST_LIST / LOG_DATA)."""
+        for link in self.links:
+            link.set_log_store(store)
 
     def set_wall_time(self, wall_us: int) -> None:
         """The runner's wall clock, for timeouts that wait on a peer (see Commander)."""
