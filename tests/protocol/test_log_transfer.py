@@ -226,9 +226,9 @@ def test_paced_per_call_and_telemetry_keeps_its_rate() -> None:
         for f in frames:
             gcs.on_frame(f, k * 10_000)
         per_call.append(len(gcs.of_type("LOG_DATA")) - before)
-    assert max(per_call) <= 16
-    sent = sum(per_call)
-    assert 0 < sent * LOG_DATA_LEN <= 200_000 * 1.0 + 16 * 90  # within 1 s of the rate cap
+    # the rate (2000 B per 10 ms) allows 22 a call: the per-call cap of 16 binds, and the
+    # first call's LOG_ENTRY takes one of its 16 places
+    assert per_call == [15] + [16] * 99
     assert len(gcs.of_type("ATTITUDE")) >= 49  # telemetry not starved
 
 
