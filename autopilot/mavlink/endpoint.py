@@ -54,6 +54,9 @@ _VEHICLE_TYPES = frozenset(
         "SET_ATTITUDE_TARGET",
         "MANUAL_CONTROL",
         "FOLLOW_TARGET",
+        "GIMBAL_MANAGER_SET_ATTITUDE",  # to the gimbal manager (gimbal_manager.py)
+        "GIMBAL_MANAGER_SET_PITCHYAW",
+        "GIMBAL_MANAGER_SET_MANUAL_CONTROL",
     }
 )
 

@@ -31,6 +31,8 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     mavlink2.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 1.0,
     mavlink2.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
     mavlink2.MAVLINK_MSG_ID_WIND_COV: 1.0,
+    mavlink2.MAVLINK_MSG_ID_GIMBAL_MANAGER_STATUS: 5.0,  # gimbal_manager.py
+    mavlink2.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS: 5.0,
 }
 
 

@@ -38,12 +38,21 @@ NADIR_PITCH_RAD = math.radians(-90.0)
 """Power-on target (and the gimbal device's power-on pitch): ready for a survey."""
 ROI_MIN_RANGE_M = 0.5
 """Closer than this horizontally, the ROI is straight down: nadir, yaw kept."""
+PITCH_MIN_RAD = math.radians(-90.0)
+PITCH_MAX_RAD = math.radians(30.0)
+"""The gimbal's pitch range (sim/gimbal.py's default limits; GIMBAL_MANAGER_INFORMATION)."""
+MAX_RATE_RAD_S = math.radians(90.0)
+"""Fastest commanded angular rate (the device's slew limit): larger rate commands clip."""
 
 Vec3 = tuple[float, float, float]
 
 
 def _finite_or(value: float, fallback: float) -> float:
     return value if math.isfinite(value) else fallback
+
+
+def _clip(x: float, limit: float) -> float:
+    return limit if x > limit else (-limit if x < -limit else x)
 
 
 def _current_earth_yaw(current: GimbalTarget, vehicle_yaw_rad: float) -> float:
@@ -127,7 +136,14 @@ class GimbalController:
     """Holds the commanded target and the gimbal's last reported angles; ``command`` is the
     commander's ``GimbalPort`` (the follow task aims through it)."""
 
-    __slots__ = ("attitude", "neutral_pitch_rad", "roi_ned_m", "target")
+    __slots__ = (
+        "attitude",
+        "neutral_pitch_rad",
+        "rate_since_us",
+        "rates_rad_s",
+        "roi_ned_m",
+        "target",
+    )
 
     def __init__(self, initial: GimbalTarget | None = None, neutral_pitch_rad: float = 0.0) -> None:
         self.target = initial if initial is not None else GimbalTarget(NADIR_PITCH_RAD, 0.0)
@@ -137,6 +153,10 @@ class GimbalController:
         """The gimbal device's latest report (until the first: the power-on target)."""
         self.roi_ned_m: Vec3 | None = None
         """The region of interest :meth:`aim` points at (NED about home), if one is set."""
+        self.rates_rad_s: tuple[float, float] | None = None
+        """(pitch, yaw) rate the target moves at (Gimbal Protocol v2 rate control), if any."""
+        self.rate_since_us = 0
+        """Time the target was last advanced by the rates (:meth:`step`)."""
 
     def command(self, command_id: int, params7: Sequence[float], vehicle_yaw_rad: float) -> bool:
         """Apply a 205 / 1000 command; False if refused (unsupported mode or command)."""
@@ -152,7 +172,37 @@ class GimbalController:
             return False
         self.target = new
         self.roi_ned_m = None  # the newest command wins
+        self.rates_rad_s = None
         return True
+
+    def set_rates(self, pitch_rate_rad_s: float, yaw_rate_rad_s: float, now_us: int) -> bool:
+        """Move the target at these rates from ``now_us`` on, until the next command (PX4
+        integrates a rate setpoint the same way); NaN: that axis holds. False (nothing
+        changes) if neither rate is finite. Rates clip at :data:`MAX_RATE_RAD_S`; the yaw
+        frame stays the target's."""
+        pr = _clip(pitch_rate_rad_s, MAX_RATE_RAD_S) if math.isfinite(pitch_rate_rad_s) else 0.0
+        yr = _clip(yaw_rate_rad_s, MAX_RATE_RAD_S) if math.isfinite(yaw_rate_rad_s) else 0.0
+        if not (math.isfinite(pitch_rate_rad_s) or math.isfinite(yaw_rate_rad_s)):
+            return False
+        self.step(now_us)
+        self.roi_ned_m = None
+        self.rates_rad_s = (pr, yr) if (pr or yr) else None
+        self.rate_since_us = now_us
+        return True
+
+    def step(self, now_us: int) -> None:
+        """Advance the target by the commanded rates to ``now_us`` (cheap when none):
+        pitch clamps to [:data:`PITCH_MIN_RAD`, :data:`PITCH_MAX_RAD`], yaw wraps."""
+        rates = self.rates_rad_s
+        if rates is None:
+            return
+        dt_s = (now_us - self.rate_since_us) * 1e-6
+        self.rate_since_us = now_us
+        if dt_s <= 0.0:
+            return
+        t = self.target
+        pitch = min(PITCH_MAX_RAD, max(PITCH_MIN_RAD, t.pitch_rad + rates[0] * dt_s))
+        self.target = GimbalTarget(pitch, wrap_pi(t.yaw_rad + rates[1] * dt_s), t.yaw_lock)
 
     def set_roi(self, roi_ned_m: Vec3 | None) -> None:
         """Point at ``roi_ned_m`` from now on (None: stop, the target stays where it is)."""

@@ -40,6 +40,12 @@ from autopilot.mavlink.events import (
     PeerHeartbeat,
     VehicleMessage,
 )
+from autopilot.mavlink.gimbal_manager import (
+    GUARDED_COMMANDS,
+    MANAGER_COMMANDS,
+    MANAGER_TYPES,
+    GimbalManager,
+)
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.telemetry import VehicleTelemetry, VibrationMonitor
 from autopilot.msg.commander_events import (
@@ -205,6 +211,9 @@ class Vehicle:
         """The stack's vibration and clipping check on every IMU sample (VIBRATION)."""
         self._vib_push = self.vibration.push
         self.telemetry = VehicleTelemetry(StackTelemetryView(self, self.vibration))
+        self.gimbal_manager = GimbalManager(self.payload.gimbal, lambda: self.estimate.yaw_rad)
+        """Gimbal Protocol v2 on the autopilot's component (MAVSDK's gimbal plugin)."""
+        self.telemetry.register(self.gimbal_manager.builders())
         self.links = [
             LinkEndpoint(
                 config.sysid,
@@ -371,6 +380,7 @@ class Vehicle:
         s = self.plant
         _, _, yaw = euler_from_quat(s.quat_wxyz)
         # the stack's payload knows "in air" from the commander's land detector, not the plant
+        self.payload.gimbal.step(now)  # rate setpoints (Gimbal Protocol v2)
         self.payload_sim.tick(self.payload, now, s.pos_ned_m, yaw, est, airborne)
         self._flush_payload()
         if not s.on_ground:
@@ -440,8 +450,15 @@ class Vehicle:
         if isinstance(ev, CommandRequest):
             was_armed = self.commander.armed
             was_mode = self.commander.custom_mode
+            peer = (ev.source_system, ev.source_component)
             if ev.command == MAV_CMD_INJECT_FAILURE:
                 out = self.failure_injector.handle(ev)
+            elif ev.command in MANAGER_COMMANDS:
+                out = self._gimbal_configure(ev.params, peer)
+            elif ev.command in GUARDED_COMMANDS and not self.gimbal_manager.check_command(
+                ev.command, ev.params, peer
+            ):
+                out = CommandOutcome(DENIED)
             elif ev.command in PAYLOAD_COMMANDS:
                 ok = self.payload.handle(ev.command, ev.params, self.estimate, now, ev.is_int)
                 out = CommandOutcome(ACCEPTED if ok else DENIED)
@@ -455,6 +472,8 @@ class Vehicle:
             if out.text:
                 self.broadcast_statustext(out.severity, out.text)
             self._flush_commander_outbox()
+        elif isinstance(ev, VehicleMessage) and ev.msg.get_type() in MANAGER_TYPES:
+            self.gimbal_manager.on_message(ev.msg, now)
         elif isinstance(ev, VehicleMessage):
             self.commander.on_vehicle_message(ev.msg, self.estimate, now)
         elif isinstance(ev, MissionStored):
@@ -588,6 +607,16 @@ class Vehicle:
                 )
             g = self.payload.gimbal.attitude
             self.camera.report(rep, now, self.estimate.yaw_rad + g.yaw_rad, g.pitch_rad)
+
+    def _gimbal_configure(self, params: tuple[float, ...], peer: tuple[int, int]) -> CommandOutcome:
+        """DO_GIMBAL_MANAGER_CONFIGURE; a change of control goes out as GIMBAL_MANAGER_STATUS
+        at once (MAVSDK's take_control reads it)."""
+        ok, changed = self.gimbal_manager.configure(params, peer)
+        if changed:
+            msg = self.gimbal_manager.manager_status(self.now_us)
+            for link in self.links:
+                link.send(msg)
+        return CommandOutcome(ACCEPTED if ok else DENIED)
 
     def _camera_command(self, command: int, params: tuple[float, ...]) -> bool:
         """A camera command addressed to component 100: the payload acts on it."""

@@ -91,6 +91,11 @@ class VehicleTelemetry:
             _ESS.id: (st.payload_extended_sys_state, bytes((_ESS.crc_extra,))),
         }
 
+    def register(self, builders: dict[int, Builder]) -> None:
+        """Add the builders of another part of the vehicle (the gimbal manager's): what
+        REQUEST_MESSAGE and the streams of those ids then send."""
+        self._builders.update(builders)
+
     def supported(self) -> frozenset[int]:
         return frozenset(self._builders)
 
