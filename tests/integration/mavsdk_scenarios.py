@@ -290,3 +290,37 @@ async def position_rate_hz(d: Drone, rate_hz: float, window_wall_s: float = 2.0)
     finally:
         await stream.aclose()  # type: ignore[attr-defined]
     return n / elapsed / d.speedup
+
+
+async def gimbal_v2(gimbal: Any, gimbal_lists: AsyncIterator[Any], enums: Any) -> None:
+    """MAVSDK's gimbal plugin over Gimbal Protocol v2 (as examples/gimbal.py drives it):
+    the gimbal is found (manager on the autopilot, device id 1), primary control is taken
+    and shows in GIMBAL_MANAGER_STATUS, angle setpoints show in the gimbal's attitude,
+    control is released. ``enums``: the binding's gimbal module (ControlMode, GimbalMode,
+    SendMode)."""
+    found = await wait_for(gimbal_lists, lambda gl: len(gl.gimbals) > 0, 15.0, "gimbal list")
+    (item,) = found.gimbals
+    assert (item.gimbal_device_id, item.gimbal_manager_component_id) == (1, 1)
+    gid = item.gimbal_id
+    await gimbal.take_control(gid, enums.ControlMode.PRIMARY)
+
+    async def control_is(mode: Any) -> Any:
+        for _ in range(50):
+            st = await gimbal.get_control_status(gid)
+            if st.control_mode == mode:
+                return st
+            await asyncio.sleep(0.1)
+        raise AssertionError(f"control mode {st.control_mode}, wanted {mode}")
+
+    await control_is(enums.ControlMode.PRIMARY)
+    follow, once = enums.GimbalMode.YAW_FOLLOW, enums.SendMode.ONCE
+    for pitch_deg, yaw_deg in ((-45.0, 0.0), (0.0, 30.0)):
+        await gimbal.set_angles(gid, 0.0, pitch_deg, yaw_deg, follow, once)
+        for _ in range(100):
+            e = (await gimbal.get_attitude(gid)).euler_angle_forward
+            if abs(e.pitch_deg - pitch_deg) < 1.0 and abs(e.yaw_deg - yaw_deg) < 1.0:
+                break
+            await asyncio.sleep(0.1)
+        assert (e.pitch_deg, e.yaw_deg) == pytest.approx((pitch_deg, yaw_deg), abs=1.0)
+    await gimbal.release_control(gid)
+    await control_is(enums.ControlMode.NONE)

@@ -15,6 +15,7 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 import mavsdk_grpc as mavsdk
+import mavsdk_grpc.gimbal
 import pytest
 from mavsdk_grpc.mission import MissionItem, MissionPlan
 from mavsdk_grpc.offboard import PositionNedYaw
@@ -48,6 +49,7 @@ class GrpcDrone:
         self.param = system.param
         self.offboard = system.offboard
         self.telemetry = system.telemetry
+        self.gimbal = system.gimbal
 
     def mission_item(self, wp: Waypoint, speed_m_s: float, acceptance_m: float) -> Any:
         return MissionItem(
@@ -158,3 +160,11 @@ def test_set_rate_position_is_honoured(module_vehicle: VehicleProcess) -> None:
     print(f"grpc position rate: asked 2 Hz got {slow:.2f}, asked 10 Hz got {fast:.2f}")
     assert slow == pytest.approx(2.0, rel=0.3)
     assert fast == pytest.approx(10.0, rel=0.3)
+
+
+@pytest.mark.timeout(60)
+def test_gimbal_protocol_v2_found_controlled_and_pointed(module_vehicle: VehicleProcess) -> None:
+    async def body(d: GrpcDrone) -> None:
+        await sc.gimbal_v2(d.gimbal, d.gimbal.gimbal_list(), mavsdk_grpc.gimbal)
+
+    scenario(module_vehicle, body, 50)

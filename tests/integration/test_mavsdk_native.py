@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins import gimbal as native_gimbal
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw
@@ -36,9 +37,12 @@ class NativeDrone:
         self.param = ParamAsync(system)
         self.offboard = OffboardAsync(system)
         self.telemetry = TelemetryAsync(system)
+        self.gimbal = native_gimbal.GimbalAsync(system)
 
     def destroy(self) -> None:
-        for plugin in (self.action, self.mission, self.param, self.offboard, self.telemetry):
+        for plugin in (
+            self.action, self.mission, self.param, self.offboard, self.telemetry, self.gimbal
+        ):  # fmt: skip
             plugin.destroy()
 
     def mission_item(self, wp: Waypoint, speed_m_s: float, acceptance_m: float) -> Any:
@@ -145,3 +149,11 @@ def test_set_rate_position_is_honoured(module_vehicle: VehicleProcess) -> None:
     print(f"native position rate: asked 2 Hz got {slow:.2f}, asked 10 Hz got {fast:.2f}")
     assert slow == pytest.approx(2.0, rel=0.3)
     assert fast == pytest.approx(10.0, rel=0.3)
+
+
+@pytest.mark.timeout(60)
+def test_gimbal_protocol_v2_found_controlled_and_pointed(module_vehicle: VehicleProcess) -> None:
+    async def body(d: NativeDrone) -> None:
+        await sc.gimbal_v2(d.gimbal, d.gimbal.subscribe_gimbal_list(), native_gimbal)
+
+    scenario(module_vehicle, body, 50)
