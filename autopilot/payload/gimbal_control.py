@@ -7,9 +7,11 @@ Targets come from MAV_CMD_DO_MOUNT_CONTROL (205) or MAV_CMD_DO_GIMBAL_MANAGER_PI
 (1000) through :func:`target_from_mount_control` / :func:`target_from_gimbal_pitchyaw`, or
 from a region of interest (MAV_CMD_DO_SET_ROI_LOCATION 195, cleared by DO_SET_ROI_NONE 197
 or by any later gimbal command: the newest wins): :meth:`GimbalController.aim` points at it
-from the estimated position (:func:`target_toward`). Angles follow MAVLink: pitch positive
-up (-90 deg = nadir), yaw positive to the right, relative to the vehicle unless yaw-locked
-to north.
+from the estimated position (:func:`target_toward`). Gimbal Protocol v2 setpoints arrive
+through autopilot/mavlink/gimbal_manager.py: angles as 1000 does, rates through
+:meth:`GimbalController.set_rates` (integrated by :meth:`GimbalController.step`). Angles
+follow MAVLink: pitch positive up (-90 deg = nadir), yaw positive to the right, relative to
+the vehicle unless yaw-locked to north.
 """
 
 from __future__ import annotations
@@ -197,9 +199,9 @@ class GimbalController:
         if rates is None:
             return
         dt_s = (now_us - self.rate_since_us) * 1e-6
-        self.rate_since_us = now_us
         if dt_s <= 0.0:
             return
+        self.rate_since_us = now_us
         t = self.target
         pitch = min(PITCH_MAX_RAD, max(PITCH_MIN_RAD, t.pitch_rad + rates[0] * dt_s))
         self.target = GimbalTarget(pitch, wrap_pi(t.yaw_rad + rates[1] * dt_s), t.yaw_lock)

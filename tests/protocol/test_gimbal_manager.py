@@ -37,7 +37,9 @@ def _manager() -> tuple[GimbalManager, GimbalController]:
     return GimbalManager(g, lambda: 90 * DEG), g
 
 
-def _set_attitude(flags: int, q: list[float], rates: tuple[float, float] = (NAN, NAN)):
+def _set_attitude(
+    flags: int, q: list[float], rates: tuple[float, float] = (NAN, NAN)
+) -> mav.MAVLink_gimbal_manager_set_attitude_message:
     return mav.MAVLink_gimbal_manager_set_attitude_message(1, 1, flags, 0, q, NAN, *rates)
 
 

@@ -83,3 +83,22 @@ def test_roi_is_followed_until_a_gimbal_command_replaces_it() -> None:
     assert g.roi_ned_m is None
     g.aim((0.0, 0.0, -100.0))  # no ROI: the command's target stays
     assert g.target == GimbalTarget(-30 * DEG, 0.0, False)
+
+
+def test_rate_setpoints_integrate_clip_and_end_with_the_next_command() -> None:
+    g = gc.GimbalController()
+    assert not g.set_rates(NAN, NAN, 0)  # nothing to do: refused, nothing changes
+    assert g.rates_rad_s is None
+    g.command(gc.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [-30.0, 10.0, NAN, NAN, 16, 0, 0], 0.0)
+    assert g.set_rates(-1000 * DEG, NAN, 1_000_000)  # clips at MAX_RATE_RAD_S, yaw holds
+    g.step(1_100_000)
+    assert g.target.pitch_rad == pytest.approx(-30 * DEG - 0.1 * gc.MAX_RATE_RAD_S)
+    assert (g.target.yaw_rad, g.target.yaw_lock) == pytest.approx((10 * DEG, True))
+    g.step(10_000_000)
+    assert g.target.pitch_rad == pytest.approx(gc.PITCH_MIN_RAD)  # held at the lower limit
+    g.step(9_000_000)  # time going back changes nothing
+    assert g.target.pitch_rad == pytest.approx(gc.PITCH_MIN_RAD)
+    assert g.command(gc.MAV_CMD_DO_MOUNT_CONTROL, [-10.0, 0, 0.0, 0, 0, 0, 2], 0.0)
+    assert g.rates_rad_s is None
+    g.step(20_000_000)
+    assert g.target.pitch_rad == pytest.approx(-10 * DEG)
