@@ -104,23 +104,20 @@ class ThermalCameraParams:
     """At most this many fire detections per frame (a random subset when more)."""
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.hfov_rad < math.pi and 0.0 < self.vfov_rad < math.pi):
-            raise ValueError("thermal camera FOV must be in (0, 180) deg")
-        if self.width_px < 1 or self.height_px < 1 or self.frame_rate_hz <= 0.0:
-            raise ValueError("thermal camera resolution and frame rate must be positive")
+        self.info()  # the data sheet checks the optics, resolution and rate (ValueError)
 
     @property
     def fx_px(self) -> float:
-        """Focal length in pixels across the image: (width / 2) / tan(hfov / 2)."""
-        return 0.5 * self.width_px / math.tan(0.5 * self.hfov_rad)
+        """Focal length in pixels across the image (the data sheet's pinhole model)."""
+        return self.info().fx_px
 
     @property
     def fy_px(self) -> float:
-        return 0.5 * self.height_px / math.tan(0.5 * self.vfov_rad)
+        return self.info().fy_px
 
     @property
     def frame_interval_us(self) -> int:
-        return round(1e6 / self.frame_rate_hz)
+        return self.info().frame_interval_us
 
     def info(self) -> CameraInfo:
         """The camera's description for the flight stack (its data sheet): optics,

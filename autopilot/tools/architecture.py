@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import ast
 from collections import defaultdict
+from functools import lru_cache
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,8 +33,10 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-def _imports(path: Path) -> set[str]:
-    """Every module named by an import statement in ``path`` (absolute imports only)."""
+@lru_cache(maxsize=None)
+def _imports(path: Path) -> frozenset[str]:
+    """Every module named by an import statement in ``path`` (absolute imports only);
+    parsed once per file (the graph and the message table both read every file)."""
     tree = ast.parse(path.read_text(), filename=str(path))
     out: set[str] = set()
     for node in ast.walk(tree):
@@ -42,7 +45,7 @@ def _imports(path: Path) -> set[str]:
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             out.add(node.module)
             out.update(f"{node.module}.{a.name}" for a in node.names)
-    return out
+    return frozenset(out)
 
 
 def package_of(module: str) -> str | None:
