@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import ast
 from collections import defaultdict
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,7 +33,7 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _imports(path: Path) -> frozenset[str]:
     """Every module named by an import statement in ``path`` (absolute imports only);
     parsed once per file (the graph and the message table both read every file)."""
