@@ -26,6 +26,7 @@ __all__ = ["Codec", "MAVLinkMessage", "payload_packer"]
 _HEADER = struct.Struct("<BBBBBBBHB")  # STX, len, incompat, compat, seq, sys, comp, id lo16, hi8
 _CRC = struct.Struct("<H")
 _STX_V2 = 253
+_STX_V1 = 254
 _mcrf4xx: Callable[[bytes, int], int] | None = getattr(mavlink2, "mcrf4xx", None)
 
 PayloadPacker = Callable[[MAVLinkMessage], bytes]
@@ -96,7 +97,16 @@ def _packer_for(cls: type) -> _Entry | None:
 class Codec:
     """Encoder (our sysid/compid, rolling seq) and datagram parser for one link."""
 
-    __slots__ = ("_enc", "_parser", "bad_frames", "frames_in", "frames_out", "unknown_frames")
+    __slots__ = (
+        "_enc",
+        "_parser",
+        "accept_v1",
+        "bad_frames",
+        "frames_in",
+        "frames_out",
+        "unknown_frames",
+        "v1_frames",
+    )
 
     def __init__(self, sysid: int, compid: int) -> None:
         if not (1 <= sysid <= 255 and 0 <= compid <= 255):
@@ -107,6 +117,17 @@ class Codec:
         self.unknown_frames = 0
         self.frames_in = 0
         self.frames_out = 0
+        self.accept_v1 = False
+        """Hand MAVLink 1 frames on like v2 ones (MAV_PROTO_VER 0); else count and drop."""
+        self.v1_frames = 0
+        """Valid (CRC-checked) MAVLink 1 frames dropped because ``accept_v1`` is off."""
+
+    @property
+    def valid_frames(self) -> int:
+        """Frames that passed the CRC check so far, dropped MAVLink 1 frames included:
+        what proves a sender speaks MAVLink (see autopilot.sitl.transport.PeerGate).
+        Frames of unknown ids are not among them: without crc_extra their CRC is unchecked."""
+        return self.frames_in + self.v1_frames
 
     @property
     def sysid(self) -> int:
@@ -184,6 +205,8 @@ class Codec:
             self.bad_frames += 1
         elif isinstance(m, mavlink2.MAVLink_unknown):
             self.unknown_frames += 1
+        elif not self.accept_v1 and m.get_msgbuf()[0] == _STX_V1:
+            self.v1_frames += 1
         else:
             self.frames_in += 1
             out.append(m)

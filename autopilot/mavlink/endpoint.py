@@ -27,10 +27,11 @@ from autopilot.mavlink.log_transfer import LOG_TYPES, LogStore, LogTransfer
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.mission_transfer import ItemValidator, MissionTransfer, PlanValidator
 from autopilot.mavlink.param_protocol import ParamProtocol
-from autopilot.mavlink.telemetry_scheduler import US_PER_S, TelemetryScheduler
+from autopilot.mavlink.telemetry_scheduler import US_PER_S, TelemetryScheduler, request_interval
 from autopilot.params.registry import ParamStore
 
 HEARTBEAT_ID = mavlink2.MAVLINK_MSG_ID_HEARTBEAT
+PROTO_VER_PARAM = "MAV_PROTO_VER"
 
 STATUSTEXT_LEN = 50
 
@@ -76,6 +77,10 @@ _ENCODE_ERRORS = (struct.error, ValueError, OverflowError, TypeError)
 class TelemetrySource(Protocol):
     def build(self, msg_id: int, sim_us: int) -> MAVLinkMessage | None:
         """Current content of a telemetry message, None if not available."""
+        ...
+
+    def supported(self) -> frozenset[int]:
+        """The ids ``build`` knows: the streams a peer may set an interval for."""
         ...
 
 
@@ -172,6 +177,18 @@ class LinkEndpoint:
         """Sim time before which ``outgoing`` has nothing to send: a hint the runner polls
         every tick instead of :meth:`next_timer_us` (kept by ``send``, ``receive`` and
         ``outgoing``; a change made on ``scheduler`` directly shows at the next outgoing)."""
+        if PROTO_VER_PARAM in params:
+            self._apply_proto_ver(params.get(PROTO_VER_PARAM))
+            params.on_change(self._on_param_change)
+
+    def _on_param_change(self, name: str, value: float) -> None:
+        if name == PROTO_VER_PARAM:
+            self._apply_proto_ver(value)
+
+    def _apply_proto_ver(self, value: float) -> None:
+        """MAV_PROTO_VER 2 (default): MAVLink 2 only, v1 frames counted and dropped;
+        0 or 1: v1 frames are executed too (the vehicle still sends MAVLink 2)."""
+        self.codec.accept_v1 = round(value) != 2
 
     def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
         """Route every raw frame in and out to ``sink`` (the runner's .tlog)."""
@@ -299,7 +316,7 @@ class LinkEndpoint:
             msg_id = _as_int(p[0])
             result = mavlink2.MAV_RESULT_DENIED
             if msg_id is not None and math.isfinite(p[1]):
-                result = self.scheduler.set_interval(msg_id, p[1])
+                result = request_interval(self.scheduler, msg_id, p[1], self._telemetry.supported())
             self.ack_command(req, result)
         elif cmd == CMD_GET_MESSAGE_INTERVAL:
             msg_id = _as_int(p[0])

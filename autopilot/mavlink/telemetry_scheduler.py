@@ -2,10 +2,13 @@
 
 Defaults follow PX4's stream set for an API/onboard link, scaled to what MAVSDK's
 telemetry plugin reads. A client changes one stream with MAV_CMD_SET_MESSAGE_INTERVAL
-(p2 interval µs, -1 = off, 0 = back to default) and reads it with GET_MESSAGE_INTERVAL.
+(p2 interval µs, -1 = off, 0 = back to default) and reads it with GET_MESSAGE_INTERVAL;
+:func:`request_interval` holds the rules a peer's request must pass first.
 """
 
 from __future__ import annotations
+
+from collections.abc import Collection
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -34,6 +37,20 @@ DEFAULT_RATES_HZ: dict[int, float] = {
     mavlink2.MAVLINK_MSG_ID_GIMBAL_MANAGER_STATUS: 5.0,  # gimbal_manager.py
     mavlink2.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS: 5.0,
 }
+
+
+def request_interval(
+    scheduler: TelemetryScheduler, msg_id: int, interval_us: float, streams: Collection[int]
+) -> int:
+    """A peer's MAV_CMD_SET_MESSAGE_INTERVAL, as PX4's ``set_message_interval``: refused
+    (DENIED) for HEARTBEAT at any interval, so no sender can silence or flood the link's
+    1 Hz heartbeat, and for ids that are not among ``streams`` (COMMAND_LONG,
+    PARAM_VALUE, ...: PX4 refuses ids without a stream of that name). PX4 answers FAILED
+    for both; DENIED is what the spec names for "not allowed". Otherwise ``set_interval``.
+    (The vehicle itself may still use ``set_interval`` on any id.)"""
+    if msg_id == mavlink2.MAVLINK_MSG_ID_HEARTBEAT or msg_id not in streams:
+        return mavlink2.MAV_RESULT_DENIED
+    return scheduler.set_interval(msg_id, interval_us)
 
 
 def _period_us(rate_hz: float) -> int:

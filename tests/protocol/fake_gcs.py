@@ -43,6 +43,16 @@ class FakeTelemetry:
     def __init__(self) -> None:
         self.home = True
 
+    def supported(self) -> frozenset[int]:
+        return frozenset(
+            {
+                mavlink2.MAVLINK_MSG_ID_HEARTBEAT,
+                mavlink2.MAVLINK_MSG_ID_ATTITUDE,
+                mavlink2.MAVLINK_MSG_ID_HOME_POSITION,
+                mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+            }
+        )
+
     def build(self, msg_id: int, sim_us: int) -> MAVLinkMessage | None:
         ms = sim_us // 1000
         if msg_id == mavlink2.MAVLINK_MSG_ID_HEARTBEAT:
