@@ -257,6 +257,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         gcs_remote_port=ports["gcs_remote_port"],
         gcs_local_port=ports["gcs_local_port"],
         gcs_link=not args.no_gcs_link,
+        instance=args.instance,
     )
     run_blocking(vehicle, opts)
     return 0

@@ -18,7 +18,7 @@ from pathlib import Path
 from autopilot.lib.clock import US_PER_S
 from autopilot.mavlink.tlog import TlogWriter
 from autopilot.sitl.log_store import DirectoryLogStore
-from autopilot.sitl.transport import LinkAddress, UdpLink
+from autopilot.sitl.transport import LinkAddress, PortInUseError, UdpLink
 from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
 
 API_REMOTE_BASE = 14540
@@ -47,6 +47,7 @@ class RunOptions:
     gcs_local_port: int = GCS_LOCAL_BASE
     gcs_link: bool = True
     quiet: bool = False
+    instance: int = 0  # named in the error when a port is taken
 
     @staticmethod
     def ports_for_instance(instance: int) -> dict[str, int]:
@@ -125,14 +126,19 @@ class Runner:
         self._stop_reason = reason
 
     async def open_links(self) -> None:
+        """Bind every link's port exclusively; on a failure close those already bound."""
         o = self.options
-        self.links.append(
-            await UdpLink.open(LinkAddress(o.host, o.api_local_port, o.host, o.api_remote_port))
-        )
+        addresses = [LinkAddress(o.host, o.api_local_port, o.host, o.api_remote_port)]
         if o.gcs_link:
-            self.links.append(
-                await UdpLink.open(LinkAddress(o.host, o.gcs_local_port, o.host, o.gcs_remote_port))
-            )
+            addresses.append(LinkAddress(o.host, o.gcs_local_port, o.host, o.gcs_remote_port))
+        try:
+            for address in addresses:
+                self.links.append(await UdpLink.open(address))
+        except OSError:
+            for link in self.links:
+                link.close()
+            self.links.clear()
+            raise
 
     def _service_links(self) -> None:
         """Feed what the sockets received, then send what is due (including protocol
@@ -143,9 +149,15 @@ class Runner:
         now = v.now_us
         for i, link in enumerate(self.links):
             inbox = link.inbox
-            while inbox:
-                v.receive(i, inbox.popleft(), wall)
             ep = v.links[i]
+            while inbox:
+                data, addr = inbox.popleft()
+                if not link.admit(data, addr, wall):
+                    continue  # another peer is alive: counted, never parsed
+                valid = ep.codec.valid_frames
+                v.receive(i, data, wall)
+                if ep.codec.valid_frames != valid:
+                    link.confirm(addr, wall)  # a CRC-checked frame: this sender is the peer
             wall_due = ep.next_wall_timer_us()
             if ep.wake_us <= now or (wall_due is not None and wall_due <= wall):
                 link.send(datagrams(ep.outgoing(now, wall)))
@@ -235,6 +247,21 @@ class Runner:
             if ep.wake_us <= now:
                 link.send(datagrams(ep.outgoing(now, _wall_us())))
 
+    def link_report(self) -> list[str]:
+        """One line per link: its peer and what the peer gate and codec dropped."""
+        names = ["API", "GCS"]
+        lines = []
+        for i, (link, ep) in enumerate(zip(self.links, self.vehicle.links, strict=False)):
+            g = link.gate
+            peer = f"{g.peer[0]}:{g.peer[1]}" if g.confirmed else "none"
+            lines.append(
+                f"hexsitl: {names[i] if i < len(names) else i} link: peer {peer} "
+                f"({g.peer_changes} taken), foreign_datagrams {g.foreign_datagrams} "
+                f"({g.foreign_bytes} B) dropped, bad_frames {ep.codec.bad_frames}, "
+                f"mavlink1_frames {ep.codec.v1_frames} dropped"
+            )
+        return lines
+
     def _finish(self, reason: str, wall_s: float) -> RunResult:
         for link in self.links:
             link.close()
@@ -257,6 +284,8 @@ class Runner:
                     f"({fs / fw if fw > 0 else float('inf'):.1f}x)",
                     flush=True,
                 )
+            for line in self.link_report():
+                print(line, flush=True)
         return result
 
 
@@ -273,6 +302,13 @@ def run_blocking(vehicle: Vehicle, options: RunOptions) -> RunResult:
 
     try:
         return asyncio.run(main())
+    except PortInUseError as exc:
+        print(
+            f"hexsitl: UDP {exc.host}:{exc.port} is in use "
+            f"(instance {options.instance} already running?)",
+            file=sys.stderr,
+        )
+        raise SystemExit(2) from None
     except OSError as exc:
         print(f"hexsitl: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
