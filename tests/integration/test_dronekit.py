@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -52,9 +53,13 @@ def _command(seq: int, command: int, lat: float, lon: float, alt: float) -> Any:
 
 @pytest.fixture
 def vehicle(
-    vehicle_factory: Callable[..., VehicleProcess],
+    vehicle_factory: Callable[..., VehicleProcess], tmp_path: Path
 ) -> Iterator[tuple[Any, VehicleProcess]]:
-    vp = vehicle_factory()
+    # DroneKit's mission items are pymavlink v1-dialect classes: MAVLink 1 frames for the
+    # whole session, which the vehicle drops unless MAV_PROTO_VER allows them (mavlink.md)
+    params = tmp_path / "dronekit.params"
+    params.write_text("MAV_PROTO_VER 0\n")
+    vp = vehicle_factory(extra=("--params", str(params)))
     v = dronekit.connect(
         f"udpin:127.0.0.1:{vp.client_port}", wait_ready=True, timeout=60, heartbeat_timeout=30
     )
