@@ -9,6 +9,7 @@ exercised without sockets; one test binds real loopback sockets for the port che
 from __future__ import annotations
 
 import asyncio
+import errno
 import socket
 from dataclasses import dataclass, field
 from typing import Any, cast
@@ -221,7 +222,8 @@ def test_a_taken_port_raises_port_in_use_naming_it() -> None:
 
     port, exc = asyncio.run(bind_twice())
     assert (exc.host, exc.port) == ("127.0.0.1", port)
-    assert str(exc) == f"[Errno 98] UDP 127.0.0.1:{port} is in use"
+    assert exc.errno == errno.EADDRINUSE
+    assert exc.strerror == f"UDP 127.0.0.1:{port} is in use"
 
 
 def test_the_link_socket_does_not_share_its_port() -> None:
