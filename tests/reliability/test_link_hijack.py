@@ -3,9 +3,9 @@
 Real vehicle process, real loopback sockets, real time (speed-up 1, so frames per wall
 second are the vehicle's telemetry rates). A pymavlink client connects and heartbeats;
 a second socket sends empty datagrams, junk and valid frames of other sysids (HEARTBEAT,
-COMMAND_LONG arm) while the client is alive. The client must keep >= 90 % of its frame
-rate, the vehicle must not arm, the attacker must hear nothing, and every attacking
-datagram must be counted in the exit line. Once the client has been silent past the
+COMMAND_LONG arm in MAVLink 2 and 1) while the client is alive. The client must keep
+>= 90 % of its frame rate, the vehicle must not arm, the attacker must hear nothing, and
+every attacking datagram must be counted in the exit line. Once the client has been silent past the
 peer timeout (5 s wall), a new sender with a valid frame takes the link.
 """
 
@@ -46,9 +46,9 @@ class Client:
         msg = mavlink2.MAVLink_heartbeat_message(mavlink2.MAV_TYPE_GCS, 8, 0, 0, 4, 3)
         return bytes(msg.pack(self.mav))
 
-    def arm(self) -> bytes:
+    def arm(self, mavlink1: bool = False) -> bytes:
         msg = mavlink2.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
-        return bytes(msg.pack(self.mav))
+        return bytes(msg.pack(self.mav, force_mavlink1=mavlink1))
 
     def drain(self) -> int:
         """Read every waiting datagram; frames decoded now."""
@@ -108,6 +108,7 @@ def test_a_second_socket_cannot_steal_the_link(tmp_path: Path) -> None:
                 b"\x00junk\xff" * 8,
                 attacker.heartbeat(),
                 attacker.arm(),
+                attacker.arm(mavlink1=True),
                 client.arm(),  # a valid arm carrying the client's own sysid
             ]
             sent = [0]
