@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import json
 import signal
 import sys
 import time
@@ -262,7 +263,28 @@ class Runner:
             )
         return lines
 
+    def link_stats(self) -> list[dict[str, object]]:
+        """Per link: the transport's peer counters and the codec's frame counters (written
+        to links.json beside the run's logs)."""
+        names = ["API", "GCS"]
+        out: list[dict[str, object]] = []
+        for i, (link, ep) in enumerate(zip(self.links, self.vehicle.links, strict=False)):
+            c = ep.codec
+            out.append(
+                {
+                    "link": names[i] if i < len(names) else str(i),
+                    "local_port": link.local_port,
+                    **link.stats(),
+                    "frames_in": c.frames_in,
+                    "bad_frames": c.bad_frames,
+                    "unknown_frames": c.unknown_frames,
+                    "mavlink1_frames": c.v1_frames,
+                }
+            )
+        return out
+
     def _finish(self, reason: str, wall_s: float) -> RunResult:
+        link_stats = self.link_stats()  # while the sockets still know their ports
         for link in self.links:
             link.close()
         if self.tlog is not None:
@@ -270,6 +292,7 @@ class Runner:
         log_dir = self.options.log_dir
         if log_dir is not None:
             self.vehicle.save_logs(log_dir, self.options.speedup)
+            (log_dir / "links.json").write_text(json.dumps(link_stats, indent=2) + "\n")
         result = RunResult(self.vehicle.now_us / US_PER_S, wall_s, reason, log_dir)
         if not self.options.quiet:
             print(

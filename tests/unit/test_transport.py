@@ -206,6 +206,27 @@ def test_link_report_names_the_counters() -> None:
     )
 
 
+def test_link_stats_for_links_json() -> None:
+    runner, link, _veh, _tr = make_link()
+    link.datagram_received(heartbeat(), A)
+    link.datagram_received(b"xyz", B)
+    runner._service_links()
+    (stats,) = runner.link_stats()
+    assert stats == {
+        "link": "API",
+        "local_port": 14580,  # what the (fake) socket reports
+        "peer": "127.0.0.1:40001",
+        "peer_changes": 1,
+        "foreign_datagrams": 1,
+        "foreign_bytes": 3,
+        "send_errors": 0,
+        "frames_in": 1,
+        "bad_frames": 0,
+        "unknown_frames": 0,
+        "mavlink1_frames": 0,
+    }
+
+
 # ---- exclusive ports (real loopback sockets) -------------------------------------------
 
 
