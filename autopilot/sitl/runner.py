@@ -29,6 +29,7 @@ MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between looks at the sockets
 LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
+LOG_FLUSH_PERIOD_US = 1_000_000  # streamed logs reach the OS at least once a wall second
 MAX_DATAGRAM_BYTES = 1200  # frames sent together share a datagram up to this size (MTU-safe)
 
 
@@ -115,6 +116,8 @@ class Runner:
             self.tlog = TlogWriter(options.log_dir / "flight.tlog")
             vehicle.set_frame_sink(self.frame_sink)
             vehicle.set_log_store(DirectoryLogStore([self.tlog.path], self.tlog.flush))
+            vehicle.start_ulog(options.log_dir / "flight.ulg", self._epoch_unix_us)
+        self._next_flush_wall_us = 0
 
     def frame_sink(self, frame: bytes) -> None:
         """Every MAVLink frame in and out, stamped on the sim clock from the start epoch."""
@@ -140,6 +143,9 @@ class Runner:
         v = self.vehicle
         wall = _wall_us()
         v.set_wall_time(wall)  # peer timeouts (data link, offboard) advance even in silence
+        if wall >= self._next_flush_wall_us:
+            self._flush_logs()
+            self._next_flush_wall_us = wall + LOG_FLUSH_PERIOD_US
         now = v.now_us
         for i, link in enumerate(self.links):
             inbox = link.inbox
@@ -149,6 +155,11 @@ class Runner:
             wall_due = ep.next_wall_timer_us()
             if ep.wake_us <= now or (wall_due is not None and wall_due <= wall):
                 link.send(datagrams(ep.outgoing(now, wall)))
+
+    def _flush_logs(self) -> None:
+        """Push the streamed logs to the OS, so a crash loses at most the last wall second."""
+        if self.vehicle.ulog is not None:
+            self.vehicle.ulog.flush()
 
     def _mark_flight(self) -> None:
         """Time the flight segment (first arm to the disarm after it) for benchmarks."""
@@ -240,6 +251,8 @@ class Runner:
             link.close()
         if self.tlog is not None:
             self.tlog.close()
+        if self.vehicle.ulog is not None:
+            self.vehicle.ulog.close()
         log_dir = self.options.log_dir
         if log_dir is not None:
             self.vehicle.save_logs(log_dir, self.options.speedup)

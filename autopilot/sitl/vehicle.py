@@ -86,6 +86,7 @@ from autopilot.sitl.payload_sim import PayloadSim
 from autopilot.sitl.run_logs import save_run_logs
 from autopilot.sitl.telemetry_adapter import StackTelemetryView
 from autopilot.sitl.truth_override import TruthOverride
+from autopilot.sitl.ulog_recorder import GroundTruth, UlogRecorder
 from autopilot.sitl.vehicle_config import (
     EKF_AUX_RATE_HZ,
     ESC_TELEMETRY_RATE_HZ,
@@ -257,6 +258,8 @@ class Vehicle:
         self.estimator.on_mag(self.mag)
         self.setpoint = self.commander.update(self.estimate, 0, 0.0)
         self.log = FlightLog()
+        self.ulog: UlogRecorder | None = None
+        """The PX4 ULog of the flight (``start_ulog``), None while not logging."""
         self.ever_airborne = False
         self._auto_start_pending = config.auto_start
         self.params.on_change(self._on_param_change)
@@ -390,6 +393,8 @@ class Vehicle:
             self._try_auto_start(est, now)
         self._flush_commander_outbox()
         self.log.append(now, self)
+        if self.ulog is not None:
+            self.ulog.record(now)
 
     def _announce_state(self, now: int) -> None:
         """Arming state or mode changed: tell every client at once, not at the next 1 Hz beat."""
@@ -518,6 +523,8 @@ class Vehicle:
     def broadcast_statustext(self, severity: int, text: str) -> None:
         for link in self.links:
             link.statustext(severity, text)
+        if self.ulog is not None:
+            self.ulog.log_text(self.clock.now_us, text, severity)
 
     def _flush_commander_outbox(self) -> None:
         for item in self.commander.drain_outbox():
@@ -632,6 +639,17 @@ class Vehicle:
         """(photo interval s, video recording) for CAMERA_CAPTURE_STATUS."""
         p = self.payload
         return p.photo_interval_s, p.video_recording
+
+    def start_ulog(self, path: Path, start_unix_us: int) -> UlogRecorder:
+        """Stream the flight as a PX4 ULog into ``path`` from now on (the caller flushes)."""
+        self.ulog = UlogRecorder(
+            path,
+            self.telemetry.view,
+            self.params,
+            lambda: GroundTruth(self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz),
+            start_unix_us,
+        )
+        return self.ulog
 
     def save_logs(self, log_dir: Path, speedup: float | None = None) -> None:
         """Write the flight log and run.json (what the flight report needs) into log_dir."""
