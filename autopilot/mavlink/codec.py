@@ -8,8 +8,9 @@ Encoding does pymavlink's MAVLink 2 framing itself (header, trailing-zero trunca
 CRC with crc_extra) around the payload that the message's own ``unpacker`` packs: byte for
 byte what ``msg.pack()`` returns (tests/protocol/test_codec_fast.py checks every message of
 the dialect), at ~1.5 us instead of ~8 us, because ~140 telemetry frames per simulated second
-and link are encoded at up to a few hundred times real time. Signing, which this vehicle
-never enables, goes through pymavlink.
+and link are encoded at up to a few hundred times real time. Frames are encoded unsigned;
+when a signing key is set the link signs them afterwards (:mod:`autopilot.mavlink.signing`),
+so a vehicle without a key does no signing work per frame.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from operator import attrgetter
 from pymavlink.dialects.v20 import common as mavlink2
 from pymavlink.dialects.v20.common import MAVLink_message as MAVLinkMessage
 
-__all__ = ["Codec", "MAVLinkMessage", "payload_packer"]
+__all__ = ["Codec", "MAVLinkMessage", "crc16", "payload_packer"]
 
 _HEADER = struct.Struct("<BBBBBBBHB")  # STX, len, incompat, compat, seq, sys, comp, id lo16, hi8
 _CRC = struct.Struct("<H")
@@ -38,6 +39,10 @@ def _crc16(data: bytes) -> int:
     if _mcrf4xx is not None:
         return _mcrf4xx(data, 0xFFFF)
     return int(mavlink2.x25crc(data).crc)
+
+
+crc16 = _crc16
+"""The frame CRC (over header after STX, payload and crc_extra), for re-framing (signing)."""
 
 
 def payload_packer(cls: type) -> PayloadPacker | None:

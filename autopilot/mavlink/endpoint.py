@@ -27,6 +27,7 @@ from autopilot.mavlink.log_transfer import LOG_TYPES, LogStore, LogTransfer
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.mission_transfer import ItemValidator, MissionTransfer, PlanValidator
 from autopilot.mavlink.param_protocol import ParamProtocol
+from autopilot.mavlink.signing import SETUP_SIGNING_ID, MessageSigning, Verdict
 from autopilot.mavlink.telemetry_scheduler import US_PER_S, TelemetryScheduler
 from autopilot.params.registry import ParamStore
 
@@ -168,6 +169,10 @@ class LinkEndpoint:
         self._component: ComponentHandler | None = None
         self._component_id = -1
         self._beat_followers: list[Callable[[], bytes]] = []
+        self._signing: MessageSigning | None = None
+        self._link_id = 0
+        self.signing_dropped = 0
+        """Frames this link dropped for a missing, bad or replayed signature."""
         self.wake_us = 0
         """Sim time before which ``outgoing`` has nothing to send: a hint the runner polls
         every tick instead of :meth:`next_timer_us` (kept by ``send``, ``receive`` and
@@ -176,6 +181,12 @@ class LinkEndpoint:
     def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
         """Route every raw frame in and out to ``sink`` (the runner's .tlog)."""
         self._sink = sink
+
+    def set_signing(self, signing: MessageSigning | None, link_id: int = 0) -> None:
+        """Verify incoming and sign outgoing frames with ``signing``'s key (when it has one),
+        stamping ``link_id`` in our signatures; SETUP_SIGNING goes to it too."""
+        self._signing = signing
+        self._link_id = link_id
 
     def set_log_store(self, store: LogStore | None) -> None:
         """Serve ``store``'s files over the log protocol (None: an empty list)."""
@@ -219,14 +230,26 @@ class LinkEndpoint:
         """Handle one datagram; never raises on peer input."""
         self._sim_us = sim_us
         events: list[Event] = []
+        signing = self._signing
         for msg in self.codec.feed(data):
             if self._sink is not None:
                 self._sink(bytes(msg.get_msgbuf()))
+            verdict = Verdict.ACCEPT
+            if signing is not None and signing.key is not None:
+                verdict = signing.check(bytes(msg.get_msgbuf()), msg.get_msgId(), wall_us)
+                if verdict >= Verdict.DROP_UNSIGNED:
+                    self.signing_dropped += 1
+                    continue
             if not self._for_us(msg):
                 if self._component is not None and self._for_component(msg):
                     self._component(msg, sim_us)
                 else:
                     self.dropped += 1
+                continue
+            if signing is not None and msg.get_msgId() == SETUP_SIGNING_ID:
+                ok, text = signing.setup_signing(msg, verdict)
+                sev = mavlink2.MAV_SEVERITY_INFO if ok else mavlink2.MAV_SEVERITY_WARNING
+                self.statustext(sev, text)
                 continue
             events.extend(self._dispatch(msg, sim_us, wall_us))
         self.wake_us = 0  # replies, parameter values or new stream rates: look at once
@@ -425,6 +448,9 @@ class LinkEndpoint:
             if msg_id == HEARTBEAT_ID and self._beat_followers:
                 frames.extend(follow() for follow in self._beat_followers)
                 self._close_heartbeat_pair(frames, sim_us, fast)
+        signing = self._signing
+        if signing is not None and signing.key is not None and frames:
+            frames = signing.sign(frames, self._link_id, wall_us)
         if self._sink is not None:
             for fr in frames:
                 self._sink(fr)

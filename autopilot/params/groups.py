@@ -21,6 +21,7 @@ PARAM_MODULES: tuple[str, ...] = (
     "autopilot.navigation.fence_check",
     "autopilot.navigation.planner_params",
     "autopilot.payload.fire_tracking",
+    "autopilot.mavlink.signing",
 )
 
 
