@@ -86,6 +86,14 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gcs-port", type=int, default=None, help="remote port of the GCS link")
     p.add_argument("--gcs-local-port", type=int, default=None, help="local port (0 = any)")
     p.add_argument("--no-gcs-link", action="store_true", help="open only the API link")
+    p.add_argument(
+        "--signing-key",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="MAVLink 2 signing key: 32 raw bytes or 64 hex digits (a missing FILE: no key "
+        "yet, SETUP_SIGNING stores one there); MAV_SIGN_CFG=1 makes signing required",
+    )
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
@@ -189,6 +197,14 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         raise ConfigError(f"--seed: {args.seed} must be >= 0")
     if not 0 <= args.instance <= 200:
         raise ConfigError(f"--instance: {args.instance} out of range 0..200")
+    signing_file = None
+    signing_key: bytes | None = None
+    signing_ts = 0
+    if args.signing_key is not None:  # before the vehicle: a bad file fails at once
+        from autopilot.sitl.signing_store import SigningKeyFile
+
+        signing_file = SigningKeyFile(args.signing_key)
+        signing_key, signing_ts = signing_file.load()
     store = default_store()
     vp = DEFAULT_VEHICLE
     if args.vehicle is not None:  # the plant, and perhaps the airframe parameters for it
@@ -216,6 +232,10 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         scenario_path=scenario_path,
     )
     vehicle = Vehicle(cfg, store)
+    if signing_file is not None:
+        from autopilot.sitl.signing_store import attach_key_file
+
+        attach_key_file(vehicle.signing, signing_file, signing_key, signing_ts)
     if args.mission is not None:
         from autopilot.sitl.qgc_plan import PlanError
 
@@ -259,6 +279,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         gcs_link=not args.no_gcs_link,
     )
     run_blocking(vehicle, opts)
+    if args.signing_key is not None:
+        from autopilot.sitl.signing_store import save_timestamp_at_exit
+
+        save_timestamp_at_exit(vehicle.signing, args.signing_key)
     return 0
 
 

@@ -109,6 +109,7 @@ class Runner:
         self._flight: tuple[float, float] | None = None  # (sim_s, wall_s) arm -> disarm
         self._landed_mark: tuple[int, float] | None = None
         self._epoch_unix_us = time.time_ns() // 1000
+        vehicle.signing.set_unix_offset_us(self._epoch_unix_us - _wall_us())  # signing clock
         self.tlog: TlogWriter | None = None
         if options.log_dir is not None:
             options.log_dir.mkdir(parents=True, exist_ok=True)

@@ -48,6 +48,7 @@ from autopilot.mavlink.gimbal_manager import (
 )
 from autopilot.mavlink.log_transfer import LogStore
 from autopilot.mavlink.mission_store import MissionStore
+from autopilot.mavlink.signing import MessageSigning
 from autopilot.mavlink.telemetry import VehicleTelemetry, VibrationMonitor
 from autopilot.msg.commander_events import (
     ACCEPTED,
@@ -237,6 +238,10 @@ class Vehicle:
         for i, link in enumerate(self.links):
             link.set_component_handler(MAV_COMP_ID_CAMERA, partial(self.camera.receive, i))
             link.add_heartbeat_follower(partial(self.camera.heartbeat_frame, i))
+        self.signing = MessageSigning(self.params)
+        """MAVLink 2 signing, shared by the links (no key until --signing-key or SETUP_SIGNING)."""
+        for i, link in enumerate(self.links):
+            link.set_signing(self.signing, link_id=i)
         self._outer = RateDivider(OUTER_RATE_HZ)
         self._slow = RateDivider(SLOW_SENSOR_RATE_HZ)
         self._aux = RateDivider(EKF_AUX_RATE_HZ)
