@@ -1,0 +1,206 @@
+"""MAVLink 2 signing against the real vehicle process, pymavlink's signing on the client side.
+
+The matrix (issue 11): a PARAM_SET and a COMMAND_LONG (REQUEST_MESSAGE) sent unsigned,
+signed with a wrong key ("bad") and signed with the vehicle's key ("good"), to a vehicle
+started with ``--signing-key`` and MAV_SIGN_CFG 0 (off) or 1 (required): which are executed.
+Every frame the vehicle sends must verify with the key. SETUP_SIGNING from an unsigned link
+installs a key while none is set, and a restarted vehicle signs above the stored timestamp.
+"""
+
+from __future__ import annotations
+
+import socket
+import struct
+import time
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink2
+
+from tests.integration.vehicle_process import VehicleProcess, start_vehicle
+
+pytestmark = pytest.mark.integration
+
+KEY = bytes(range(1, 33))
+WRONG_KEY = bytes(range(201, 233))
+GCS = (255, 190)
+VEHICLE = (1, 1)
+EPOCH_2015_S = 1_420_070_400
+REQUEST_MESSAGE = 512
+AUTOPILOT_VERSION = 148
+PARAM = b"MIS_TAKEOFF_ALT"
+WAIT_S = 0.6  # the vehicle answers within a tick or two at real time
+
+
+def now_10us() -> int:
+    return int((time.time() - EPOCH_2015_S) * 100_000)
+
+
+def encoder(key: bytes | None) -> mavlink2.MAVLink:
+    mav = mavlink2.MAVLink(None, *GCS)
+    if key is not None:
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.timestamp = now_10us()
+    return mav
+
+
+def stamp(msg: mavlink2.MAVLink_message) -> int:
+    return int.from_bytes(bytes(msg.get_msgbuf()[-12:-6]), "little")
+
+
+class Station:
+    """A ground station on the vehicle's API port: three encoders (unsigned, wrong key,
+    right key) and a parser holding the key, which counts any frame that fails to verify."""
+
+    def __init__(self, sock: socket.socket, verify: bool = True) -> None:
+        self.sock = sock
+        self.peer: tuple[str, int] | None = None
+        self.rx = mavlink2.MAVLink(None)
+        self.rx.robust_parsing = True
+        self.frames = 0
+        self.unverified = 0
+        if verify:
+            self.verify_from_now()
+        self.enc = {"unsigned": encoder(None), "bad": encoder(WRONG_KEY), "good": encoder(KEY)}
+
+    def verify_from_now(self) -> None:
+        """From now on every frame must verify with KEY (the counts restart)."""
+        self.rx.signing.secret_key = KEY
+        self.frames = self.unverified = 0
+
+    def pump(self, seconds: float) -> list[mavlink2.MAVLink_message]:
+        out: list[mavlink2.MAVLink_message] = []
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.sock.settimeout(left)
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except TimeoutError:
+                break
+            self.peer = addr
+            for m in self.rx.parse_buffer(data) or []:
+                self.frames += 1
+                if isinstance(m, mavlink2.MAVLink_bad_data):
+                    self.unverified += 1
+                else:
+                    out.append(m)
+        return out
+
+    def send(self, kind: str, msg: mavlink2.MAVLink_message) -> None:
+        assert self.peer is not None, "no frame from the vehicle yet"
+        self.sock.sendto(bytes(msg.pack(self.enc[kind])), self.peer)
+
+    def param(self, kind: str, value: float) -> float | None:
+        """PARAM_SET by ``kind``; the PARAM_VALUE answer, None if there was none."""
+        self.send(kind, mavlink2.MAVLink_param_set_message(*VEHICLE, PARAM, value, 9))
+        vals = [m.param_value for m in self.pump(WAIT_S) if m.get_type() == "PARAM_VALUE"]
+        return vals[-1] if vals else None
+
+    def stored(self) -> float:
+        self.send("good", mavlink2.MAVLink_param_request_read_message(*VEHICLE, PARAM, -1))
+        vals = [m.param_value for m in self.pump(WAIT_S) if m.get_type() == "PARAM_VALUE"]
+        assert vals, "no PARAM_VALUE for a signed PARAM_REQUEST_READ"
+        return float(vals[-1])
+
+    def command_acked(self, kind: str) -> bool:
+        self.send(kind, mavlink2.MAVLink_command_long_message(
+            *VEHICLE, REQUEST_MESSAGE, 0, AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0))  # fmt: skip
+        msgs = self.pump(WAIT_S)
+        return any(m.get_type() == "COMMAND_ACK" and m.command == REQUEST_MESSAGE for m in msgs)
+
+
+def run_vehicle(
+    tmp: Path, key_file: Path, cfg: int | None = None
+) -> tuple[VehicleProcess, socket.socket]:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    extra = ["--signing-key", str(key_file)]
+    if cfg is not None:
+        pfile = tmp / f"sign{cfg}.params"
+        pfile.write_text(f"MAV_SIGN_CFG {cfg}\n")
+        extra += ["--params", str(pfile)]
+    vp = start_vehicle(tmp, client_port=sock.getsockname()[1], speedup="1", log_dir=None,
+                       extra=tuple(extra))  # fmt: skip
+    return vp, sock
+
+
+def stop(vp: VehicleProcess, sock: socket.socket) -> None:
+    sock.close()
+    assert vp.stop() == 0, vp.console()
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("cfg", [0, 1])
+def test_signing_matrix(tmp_path: Path, cfg: int) -> None:
+    key_file = tmp_path / "key.hex"
+    key_file.write_text(KEY.hex() + "\n")
+    vp, sock = run_vehicle(tmp_path, key_file, cfg)
+    try:
+        st = Station(sock)
+        st.pump(1.0)  # heartbeats: learn the vehicle's address
+        assert st.peer is not None and st.frames > 0
+        executed: dict[str, tuple[bool, bool]] = {}
+        for i, kind in enumerate(("unsigned", "bad", "good")):
+            value = 11.0 + i
+            answer = st.param(kind, value)
+            param_done = st.stored() == value
+            assert (answer == value) == param_done  # an answer only when it was applied
+            executed[kind] = (param_done, st.command_acked(kind))
+        st.pump(0.5)
+        frames, unverified = st.frames, st.unverified
+    finally:
+        stop(vp, sock)
+    required = cfg != 0
+    print(f"\nMAV_SIGN_CFG={cfg}: (PARAM_SET applied, COMMAND_LONG acked) {executed}; "
+          f"vehicle frames {frames}, not verifying with the key {unverified}")  # fmt: skip
+    assert executed == {
+        "unsigned": (not required, not required),
+        "bad": (not required, not required),
+        "good": (True, True),
+    }
+    assert unverified == 0 and frames > 20  # every outgoing frame signed with the key
+
+
+@pytest.mark.timeout(90)
+def test_setup_signing_installs_a_key_and_restarts_sign_above_the_stored_timestamp(
+    tmp_path: Path,
+) -> None:
+    key_file = tmp_path / "state" / "key.hex"
+    key_file.parent.mkdir()
+    vp, sock = run_vehicle(tmp_path, key_file)  # no key yet: the file does not exist
+    try:
+        st = Station(sock, verify=False)
+        msgs = st.pump(1.0)
+        assert msgs and all(m.get_msgbuf()[2] & 1 == 0 for m in msgs)  # no key: unsigned
+        assert st.command_acked("bad")  # no key: a bogus signature cannot be judged (PX4)
+        st.send("unsigned", mavlink2.MAVLink_setup_signing_message(
+            *VEHICLE, list(KEY), now_10us()))  # fmt: skip
+        after = st.pump(1.0)
+        texts = [m.text for m in after if m.get_type() == "STATUSTEXT"]
+        assert "Signing key installed by SETUP_SIGNING" in texts
+        assert after[-1].get_msgbuf()[2] & 1  # signed from then on
+        assert key_file.read_text().strip() == KEY.hex()
+        st.verify_from_now()
+        one = struct.unpack("<f", struct.pack("<i", 1))[0]  # INT32 goes bytewise (PX4)
+        st.send("good", mavlink2.MAVLink_param_set_message(*VEHICLE, b"MAV_SIGN_CFG", one, 6))
+        st.pump(WAIT_S)
+        assert not st.command_acked("unsigned") and st.command_acked("good")
+        last = max(stamp(m) for m in st.pump(0.5))
+        frames, unverified = st.frames, st.unverified
+    finally:
+        stop(vp, sock)
+    assert frames > 0 and unverified == 0
+    stored = int((key_file.parent / "key.hex.timestamp").read_text())
+    assert stored >= last
+    # a stored timestamp one hour ahead of the wall clock: the next run must sign above it
+    ahead = now_10us() + 3600 * 100_000
+    (key_file.parent / "key.hex.timestamp").write_text(f"{ahead}\n")
+    vp, sock = run_vehicle(tmp_path, key_file)
+    try:
+        st = Station(sock)
+        first = st.pump(1.0)
+        assert first and st.unverified == 0  # the stored key signs the new run
+        assert min(stamp(m) for m in first) > ahead > last
+    finally:
+        stop(vp, sock)
