@@ -73,8 +73,7 @@ PARAMS: tuple[ParamDef, ...] = (
         0,
         2,
         "",
-        "MAVLink 2 signing: 0 off, 1 required (PX4: except USB), 2 required on all links; "
-        "all links here are UDP, so 1 and 2 both require it everywhere",
+        "MAVLink 2 signing: 0 off, 1 or 2 required on every link (PX4's 1 exempts USB: none here)",
         True,
     ),
 )
@@ -186,7 +185,7 @@ class MessageSigning:
         signed with the current key. An all-zero key with timestamp 0 clears the key."""
         if self.key is not None and verdict != Verdict.ACCEPT_SIGNED:
             self.counters.setup_refused += 1
-            return False, "SETUP_SIGNING refused: not signed with the current key"
+            return False, "SETUP_SIGNING refused: not signed with our key"
         raw = bytes(bytearray(msg.secret_key))
         initial = int(msg.initial_timestamp)
         self.counters.setup_accepted += 1
