@@ -259,6 +259,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.exit_after is not None and args.exit_after <= 0:
         raise ConfigError(f"--exit-after: {args.exit_after:g} must be > 0")
     vehicle = _build_vehicle(args)
+    if vehicle.signing.key is None and vehicle.params.get_int("MAV_SIGN_CFG") != 0:
+        print(
+            "hexsitl: warning: MAV_SIGN_CFG requires signing but no key is set: every frame "
+            "is accepted until SETUP_SIGNING installs one (see --signing-key)",
+            file=sys.stderr,
+        )
     ports = RunOptions.ports_for_instance(args.instance)
     overrides = {
         "api_remote_port": args.api_port,
