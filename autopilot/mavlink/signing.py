@@ -53,6 +53,9 @@ SIGNATURE_LEN = 13  # link id (1) + timestamp (6) + signature (6)
 IFLAG_SIGNED = 0x01
 STX_V2 = 253
 EPOCH_2015_UNIX_US = 1_420_070_400_000_000  # 2015-01-01T00:00:00Z
+TIMESTAMP_RESERVE_10US = 1_000_000
+"""Timestamps are reserved 10 s ahead (one small write per 10 s of signing), so that a
+vehicle killed without a clean exit restarts above every timestamp it used."""
 STALE_STREAM_10US = 6_000_000
 """A new stream whose first timestamp is more than 60 s behind ours is a replay (spec)."""
 UNSIGNED_ALLOWED: frozenset[int] = frozenset(
@@ -134,6 +137,10 @@ class MessageSigning:
         self._streams: dict[tuple[int, int, int], int] = {}
         self.on_key_change = on_key_change
         """Called after SETUP_SIGNING (or ``install``) changed the key: persist it."""
+        self.on_reserve: Callable[[int], None] | None = None
+        """Called with a timestamp before any frame is signed above the last one it was
+        given: persist it, and a restart (``restore``) signs above every frame sent."""
+        self._reserved = 0
         self.counters = SigningCounters()
 
     # ---- time --------------------------------------------------------------------------
@@ -165,6 +172,7 @@ class MessageSigning:
             raise ValueError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
         self.key = key
         self._ts = max(self._ts, timestamp)
+        self._reserved = 0
         self._streams.clear()  # streams proved the old key, not this one
         if self.on_key_change is not None:
             self.on_key_change(key, self._ts)
@@ -176,6 +184,7 @@ class MessageSigning:
             raise ValueError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
         self.key = key
         self._ts = max(self._ts, timestamp)
+        self._reserved = 0
         self._streams.clear()
 
     def setup_signing(self, msg: mavlink2.MAVLink_message, verdict: Verdict) -> tuple[bool, str]:
@@ -236,6 +245,9 @@ class MessageSigning:
         key = self.key
         assert key is not None, "sign() without a key"
         ts = self.now(wall_us)
+        if self.on_reserve is not None and ts + len(frames) > self._reserved:
+            self._reserved = ts + len(frames) + TIMESTAMP_RESERVE_10US
+            self.on_reserve(self._reserved)
         out: list[bytes] = []
         mavlink_map = mavlink2.mavlink_map
         for f in frames:

@@ -4,9 +4,10 @@
 (whitespace around them ignored; what ``secrets.token_hex(32)`` or
 ``head -c 32 /dev/urandom`` writes). A missing ``FILE`` in an existing directory means "no
 key yet": the vehicle starts unsigned and the first SETUP_SIGNING writes its key there, as
-PX4 writes ``mavlink/mavlink-sign.bin``. ``FILE.timestamp`` holds the last signing
-timestamp (decimal, 10 us units since 2015-01-01 UTC) so that a restarted vehicle never
-signs with a timestamp it used before, even if the wall clock stepped back.
+PX4 writes ``mavlink/mavlink-sign.bin``. ``FILE.timestamp`` holds a signing timestamp
+(decimal, 10 us units since 2015-01-01 UTC) at or above every one used: reserved 10 s
+ahead while signing, the last one used at a clean exit. A restarted vehicle signs above it,
+even after ``kill -9`` or a wall clock that stepped back.
 """
 
 from __future__ import annotations
@@ -82,18 +83,20 @@ class SigningKeyFile:
             _write_private(self.path, key.hex() + "\n")
         self.save_timestamp(timestamp)
 
-    def save_timestamp(self, timestamp: int) -> None:
-        _write_private(self.timestamp_path, f"{timestamp}\n")
+    def save_timestamp(self, timestamp: int, sync: bool = True) -> None:
+        _write_private(self.timestamp_path, f"{timestamp}\n", sync)
 
 
-def _write_private(path: Path, text: str) -> None:
-    """Replace ``path`` atomically with ``text``, readable by the owner only."""
+def _write_private(path: Path, text: str, sync: bool = True) -> None:
+    """Replace ``path`` atomically with ``text``, readable by the owner only (``sync``:
+    on the disk before returning, not only in the page cache)."""
     tmp = path.with_name(path.name + ".tmp")
     fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "w") as f:
         f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
+        if sync:
+            f.flush()
+            os.fsync(f.fileno())
     os.replace(tmp, path)
 
 
@@ -101,8 +104,7 @@ def attach_key_file(
     signing: MessageSigning, store: SigningKeyFile, key: bytes | None, stored: int
 ) -> None:
     """Give ``signing`` what ``store.load()`` read, and store every key SETUP_SIGNING
-    installs in ``store``. A run killed before its clean exit leaves the timestamp of its
-    last key change (or of the run before); the next run starts at max(wall clock, that + 1)."""
+    installs in ``store``, and the timestamps it reserves while signing."""
     signing.restore(key, stored)
     path = store.path
 
@@ -112,7 +114,14 @@ def attach_key_file(
         except OSError as exc:  # the key still works for this run; say why it will not persist
             print(f"hexsitl: warning: {path}: signing key not stored: {exc}", file=sys.stderr)
 
+    def reserve(timestamp: int) -> None:
+        try:
+            store.save_timestamp(timestamp, sync=False)  # a process crash keeps the page cache
+        except OSError as exc:
+            print(f"hexsitl: warning: {path}: signing timestamp not stored: {exc}", file=sys.stderr)
+
     signing.on_key_change = persist
+    signing.on_reserve = reserve
 
 
 def save_timestamp_at_exit(signing: MessageSigning, path: Path) -> None:

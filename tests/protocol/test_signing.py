@@ -301,3 +301,22 @@ def test_setup_signing_for_another_system_is_not_ours() -> None:
 def test_wrong_key_length_is_refused_by_the_api() -> None:
     with pytest.raises(ValueError, match="32 bytes"):
         MessageSigning(params(), b"short")
+
+
+def test_timestamps_are_reserved_ahead_before_they_are_used() -> None:
+    """A crash loses nothing: every timestamp sent is at or below one handed to on_reserve
+    before the frame left, and that happens once per 10 s of timestamps, not per frame."""
+    ep, signing = link(KEY, 1)
+    signing.set_unix_offset_us(1_420_070_400_000_000)  # wall_us 0 = 2015-01-01: ts = wall/10
+    reserved: list[int] = []
+    signing.on_reserve = reserved.append
+    sent: list[int] = []
+    for i in range(50):  # 50 outgoing calls, 20 ms of wall time apart: 1 s in all
+        frames = ep.outgoing(i * 20_000, i * 20_000)
+        sent += [int.from_bytes(f[-12:-6], "little") for f in frames]
+        assert max(sent) <= reserved[-1]
+    assert len(reserved) == 1  # 1 s of signing fits in one 10 s reservation
+    ep.outgoing(11_000_000, 11_000_000)  # 11 s later: beyond it, reserved again first
+    assert len(reserved) == 2 and reserved[1] >= signing.timestamp
+    # first at ~0 + 1_000_000, then at 11 s = 1_100_000 units + 1_000_000
+    assert reserved[1] - reserved[0] >= 1_100_000 - 100

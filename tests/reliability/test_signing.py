@@ -5,7 +5,8 @@ signed with a wrong key ("bad"), signed with the vehicle's key ("good") and the 
 COMMAND_LONG's bytes again ("replay"), to a vehicle started with ``--signing-key``, with
 MAV_SIGN_CFG 1 (required) and then 0 (off): which are executed.
 Every frame the vehicle sends must verify with the key. SETUP_SIGNING from an unsigned link
-installs a key while none is set, and a restarted vehicle signs above the stored timestamp.
+installs a key while none is set, a restarted vehicle signs above the stored timestamp, and
+after ``kill -9`` the stored timestamp is above every one the killed run used.
 """
 
 from __future__ import annotations
@@ -246,5 +247,10 @@ def test_setup_signing_installs_a_key_and_restarts_sign_above_the_stored_timesta
         first = st.pump(0.5)
         assert first and st.unverified == 0  # the stored key signs the new run
         assert min(stamp(m) for m in first) > ahead > last
+        vp.kill()  # SIGKILL: no clean exit writes the timestamp
+        killed_last = max(stamp(m) for m in first + st.pump(0.2))
     finally:
-        stop(vp, sock)
+        sock.close()
+        vp.stop()
+    # what was reserved while signing is above everything the killed run sent
+    assert int((key_file.parent / "key.hex.timestamp").read_text()) > killed_last

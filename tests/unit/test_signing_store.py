@@ -84,6 +84,18 @@ def test_installed_key_and_exit_timestamp_persist_owner_only(tmp_path: Path) -> 
     assert not p.exists() and store.load() == (None, 456)
 
 
+def test_reserved_timestamps_reach_the_file(tmp_path: Path) -> None:
+    p = tmp_path / "k"
+    p.write_text(KEY.hex())
+    store = SigningKeyFile(p)
+    signing = MessageSigning(ParamStore(PARAMS))
+    attach_key_file(signing, store, *store.load())
+    frame = bytes.fromhex("fd0900000001010000000000000000000000000000") + b"\0\0"  # HEARTBEAT
+    (signed,) = signing.sign([frame], 0, 0)
+    used = int.from_bytes(signed[-12:-6], "little")
+    assert used == 1 and store.load() == (KEY, 1 + 1_000_000)  # 10 s (in 10 us) above it
+
+
 def test_cli_bad_key_file_is_one_line_and_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
