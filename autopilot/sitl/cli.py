@@ -289,6 +289,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         from autopilot.sitl.signing_store import save_timestamp_at_exit
 
         save_timestamp_at_exit(vehicle.signing, args.signing_key)
+    if vehicle.signing.key is not None:
+        c = vehicle.signing.counters
+        dropped = sum(link.signing_dropped for link in vehicle.links)
+        print(
+            f"hexsitl: signing: {c.good} frames verified; dropped {dropped} (unsigned "
+            f"{c.unsigned_dropped}); bad signatures {c.bad_signature}, replays {c.replayed}, "
+            f"unsigned accepted {c.unsigned_accepted}",
+            flush=True,
+        )
     return 0
 
 

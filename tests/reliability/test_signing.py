@@ -207,6 +207,9 @@ def test_signing_matrix(tmp_path: Path) -> None:
         "replay": (False, True),
     }
     assert unverified == 0 and frames > 20  # every outgoing frame signed with the key
+    # counted at exit: dropped while required 2 unsigned + 2 bad + 1 replay; counted while
+    # off too: bad signatures 2 + 2, replays 1 + 1
+    assert "dropped 5 (unsigned 2); bad signatures 4, replays 2," in vp.console()
 
 
 @pytest.mark.timeout(90)
