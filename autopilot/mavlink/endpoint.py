@@ -240,6 +240,8 @@ class LinkEndpoint:
                 if verdict >= Verdict.DROP_UNSIGNED:
                     self.signing_dropped += 1
                     continue
+                if verdict == Verdict.ACCEPT and signing.required:
+                    continue  # an exempt message (HEARTBEAT, RADIO_STATUS): nothing acts on it
             if not self._for_us(msg):
                 if self._component is not None and self._for_component(msg):
                     self._component(msg, sim_us)

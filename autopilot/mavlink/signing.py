@@ -14,7 +14,9 @@ Policy (PX4's ``mavlink_sign_control.cpp`` with the ``MAV_SIGN_CFG`` parameter):
 - a key and ``MAV_SIGN_CFG`` = 1 or 2 (PX4: required except on USB / on every link; this
   vehicle has only UDP links, so both mean every link): unsigned frames, bad signatures and
   stale or replayed timestamps are dropped and counted, except the messages PX4 accepts
-  unsigned (RADIO_STATUS, ADSB_VEHICLE, COLLISION);
+  unsigned on every link (HEARTBEAT, RADIO_STATUS; PX4 takes ADSB_VEHICLE and COLLISION
+  unsigned only on a traffic-receiver link, which this vehicle does not have). The links act
+  on no unsigned HEARTBEAT then: it would keep the data-link-loss failsafe from firing;
 - with a key, SETUP_SIGNING must itself be correctly signed with that key (stricter than
   PX4 with ``MAV_SIGN_CFG`` = 0, which lets any unsigned SETUP_SIGNING replace the key).
 
@@ -60,12 +62,11 @@ STALE_STREAM_10US = 6_000_000
 """A new stream whose first timestamp is more than 60 s behind ours is a replay (spec)."""
 UNSIGNED_ALLOWED: frozenset[int] = frozenset(
     {
+        mavlink2.MAVLINK_MSG_ID_HEARTBEAT,  # 0
         mavlink2.MAVLINK_MSG_ID_RADIO_STATUS,  # 109
-        mavlink2.MAVLINK_MSG_ID_ADSB_VEHICLE,  # 246
-        mavlink2.MAVLINK_MSG_ID_COLLISION,  # 247
     }
 )
-"""Accepted unsigned even when signing is required (PX4's ``unsigned_messages``)."""
+"""Accepted unsigned even when signing is required (PX4's ``unsigned_messages``, 2026)."""
 SETUP_SIGNING_ID = mavlink2.MAVLINK_MSG_ID_SETUP_SIGNING  # 256
 
 SIGN_CFG_OFF = 0

@@ -16,7 +16,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from autopilot.mavlink.endpoint import LinkEndpoint
-from autopilot.mavlink.events import CommandRequest
+from autopilot.mavlink.events import CommandRequest, PeerHeartbeat
 from autopilot.mavlink.mission_store import MissionStore
 from autopilot.mavlink.signing import (
     PARAMS,
@@ -153,20 +153,43 @@ def test_forged_frame_does_not_advance_the_stream() -> None:
     assert commands(ep, arm_frame(client(KEY))) == [ARM]
 
 
-@pytest.mark.parametrize("msg_id", [109, 246, 247])
-def test_px4_exemptions_pass_unsigned_when_required(msg_id: int) -> None:
-    signing = MessageSigning(params(), KEY)
-    signing._params.set("MAV_SIGN_CFG", 1)
+@pytest.mark.parametrize(("msg_id", "verdict"), [
+    (0, Verdict.ACCEPT),  # HEARTBEAT and RADIO_STATUS: PX4's allowlist on every link
+    (109, Verdict.ACCEPT),
+    (246, Verdict.DROP_UNSIGNED),  # ADSB_VEHICLE, COLLISION: PX4 only on traffic links
+    (247, Verdict.DROP_UNSIGNED),
+])  # fmt: skip
+def test_px4_exemptions_when_required(msg_id: int, verdict: Verdict) -> None:
+    p = params()
+    p.set("MAV_SIGN_CFG", 1)
+    signing = MessageSigning(p, KEY)
     mav = client(None)
     msgs = {
+        0: mav.heartbeat_encode(6, 8, 0, 0, 0),
         109: mav.radio_status_encode(200, 190, 50, 40, 30, 0, 0),
         246: mav.adsb_vehicle_encode(1, 0, 0, 0, 0, 0, 0, 0, b"X", 0, 0, 0, 0),
         247: mav.collision_encode(0, 1, 0, 0, 0.0, 0.0, 0.0),
     }
-    frame = bytes(msgs[msg_id].pack(mav))
-    assert signing.check(frame, msg_id, 0) == Verdict.ACCEPT
-    heartbeat = bytes(mav.heartbeat_encode(6, 8, 0, 0, 0).pack(mav))
-    assert signing.check(heartbeat, 0, 0) == Verdict.DROP_UNSIGNED  # PX4 exempts no HEARTBEAT
+    assert signing.check(bytes(msgs[msg_id].pack(mav)), msg_id, 0) == verdict
+
+
+@pytest.mark.parametrize(("cfg", "key", "acted_on"), [
+    (1, None, True),  # nothing to verify yet
+    (0, OTHER_KEY, True),  # not required
+    (1, OTHER_KEY, False),  # required, wrong key: dropped
+    (1, KEY, True),  # required, signed
+])  # fmt: skip
+def test_gcs_heartbeat_counts_only_when_it_may(cfg: int, key: bytes | None, acted_on: bool) -> None:
+    """A HEARTBEAT from the GCS resets the data-link-loss timer: when signing is required an
+    unsigned one passes (PX4's allowlist, not counted as dropped) but nothing acts on it."""
+    ep, signing = link(KEY if key is not None else None, cfg)
+    mav = client(key)
+    events = ep.receive(bytes(mav.heartbeat_encode(6, 8, 0, 0, 4).pack(mav)), 0, 0)
+    assert any(isinstance(e, PeerHeartbeat) for e in events) == acted_on
+    plain = client(None)
+    events = ep.receive(bytes(plain.heartbeat_encode(6, 8, 0, 0, 4).pack(plain)), 0, 0)
+    assert any(isinstance(e, PeerHeartbeat) for e in events) == (not signing.required)
+    assert ep.signing_dropped == (0 if acted_on else 1)  # the unsigned one is never dropped
 
 
 def test_radio_status_passes_on_the_link_when_required() -> None:
