@@ -83,6 +83,9 @@ PARAMS: tuple[ParamDef, ...] = (
 )
 
 _CRC = struct.Struct("<H")
+_CRC_EXTRA: dict[int, bytes] = {
+    msg_id: bytes((cls.crc_extra,)) for msg_id, cls in mavlink2.mavlink_map.items()
+}
 _TS48 = struct.Struct("<BQ")  # link id and timestamp; the timestamp's top 2 bytes are cut
 
 
@@ -131,8 +134,9 @@ class MessageSigning:
         if key is not None and len(key) != KEY_LEN:
             raise ValueError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
         self._params = params
-        self.key: bytes | None = key
-        """The secret key, None while signing is not set up."""
+        self._key = key
+        self._keyed = hashlib.sha256(key) if key is not None else None
+        """SHA-256 with the key already fed: each signature copies it (saves a block)."""
         self._ts = timestamp
         self._unix_offset_us = 0
         self._streams: dict[tuple[int, int, int], int] = {}
@@ -143,6 +147,11 @@ class MessageSigning:
         given: persist it, and a restart (``restore``) signs above every frame sent."""
         self._reserved = 0
         self.counters = SigningCounters()
+
+    @property
+    def key(self) -> bytes | None:
+        """The secret key, None while signing is not set up (``install``, ``restore``)."""
+        return self._key
 
     # ---- time --------------------------------------------------------------------------
 
@@ -163,7 +172,7 @@ class MessageSigning:
     @property
     def required(self) -> bool:
         """A key is set and MAV_SIGN_CFG asks for signed frames."""
-        return self.key is not None and self._params.get_int("MAV_SIGN_CFG") != SIGN_CFG_OFF
+        return self._key is not None and self._params.get_int("MAV_SIGN_CFG") != SIGN_CFG_OFF
 
     # ---- keys --------------------------------------------------------------------------
 
@@ -171,7 +180,8 @@ class MessageSigning:
         """Set (or with None clear) the key; the timestamp only moves forward."""
         if key is not None and len(key) != KEY_LEN:
             raise ValueError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
-        self.key = key
+        self._key = key
+        self._keyed = hashlib.sha256(key) if key is not None else None
         self._ts = max(self._ts, timestamp)
         self._reserved = 0
         self._streams.clear()  # streams proved the old key, not this one
@@ -183,7 +193,8 @@ class MessageSigning:
         every frame from now on is signed with a timestamp above ``timestamp``."""
         if key is not None and len(key) != KEY_LEN:
             raise ValueError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
-        self.key = key
+        self._key = key
+        self._keyed = hashlib.sha256(key) if key is not None else None
         self._ts = max(self._ts, timestamp)
         self._reserved = 0
         self._streams.clear()
@@ -193,7 +204,7 @@ class MessageSigning:
 
         Accepted from any link while no key is set, else only when the frame itself was
         signed with the current key. An all-zero key with timestamp 0 clears the key."""
-        if self.key is not None and verdict != Verdict.ACCEPT_SIGNED:
+        if self._key is not None and verdict != Verdict.ACCEPT_SIGNED:
             self.counters.setup_refused += 1
             return False, "SETUP_SIGNING refused: not signed with our key"
         raw = bytes(bytearray(msg.secret_key))
@@ -211,8 +222,8 @@ class MessageSigning:
 
     def check(self, frame: bytes, msg_id: int, wall_us: int) -> Verdict:
         """Judge one decoded incoming frame (its CRC already checked by the parser)."""
-        key = self.key
-        if key is None:
+        keyed = self._keyed
+        if keyed is None:
             return Verdict.ACCEPT
         required = self._params.get_int("MAV_SIGN_CFG") != SIGN_CFG_OFF
         c = self.counters
@@ -223,7 +234,9 @@ class MessageSigning:
                 return Verdict.DROP_UNSIGNED
             c.unsigned_accepted += 1
             return Verdict.ACCEPT
-        if hashlib.sha256(key + frame[:-6]).digest()[:6] != frame[-6:]:
+        h = keyed.copy()
+        h.update(frame[:-6])
+        if h.digest()[:6] != frame[-6:]:
             c.bad_signature += 1
             return Verdict.DROP_BAD_SIGNATURE if required else Verdict.ACCEPT
         ts = int.from_bytes(frame[-12:-6], "little")
@@ -243,29 +256,31 @@ class MessageSigning:
         """``frames`` (unsigned MAVLink 2, as the codecs encode them) signed for ``link_id``:
         the incompat flag set, the CRC redone over the new header, 13 signature bytes
         appended, each frame with a timestamp one above the last. Call with a key only."""
-        key = self.key
-        assert key is not None, "sign() without a key"
+        keyed = self._keyed
+        assert keyed is not None, "sign() without a key"
         ts = self.now(wall_us)
         if self.on_reserve is not None and ts + len(frames) > self._reserved:
             self._reserved = ts + len(frames) + TIMESTAMP_RESERVE_10US
             self.on_reserve(self._reserved)
         out: list[bytes] = []
-        mavlink_map = mavlink2.mavlink_map
+        extras = _CRC_EXTRA
+        crc_pack = _CRC.pack
+        ts_pack = _TS48.pack
+        link = link_id & 0xFF
         for f in frames:
             if f[0] != STX_V2 or f[2] & IFLAG_SIGNED:
                 out.append(f)  # MAVLink 1 cannot be signed; an already signed frame stays
                 continue
-            msg_id = f[7] | f[8] << 8 | f[9] << 16
-            cls = mavlink_map.get(msg_id)
-            if cls is None:
+            extra = extras.get(f[7] | f[8] << 8 | f[9] << 16)
+            if extra is None:
                 out.append(f)
                 continue
             ts += 1
-            body = bytearray(f[:-2])
-            body[2] |= IFLAG_SIGNED
-            body += _CRC.pack(crc16(bytes(body[1:]) + bytes((cls.crc_extra,))))
-            body += _TS48.pack(link_id & 0xFF, ts)[:7]
-            body += hashlib.sha256(key + body).digest()[:6]
-            out.append(bytes(body))
+            head = f[1:-2]  # from len to the payload's end: the CRC's input, flag set
+            head = head[:1] + bytes((head[1] | IFLAG_SIGNED,)) + head[2:]
+            body = b"\xfd" + head + crc_pack(crc16(head + extra)) + ts_pack(link, ts)[:7]
+            h = keyed.copy()
+            h.update(body)
+            out.append(body + h.digest()[:6])
         self._ts = ts
         return out
