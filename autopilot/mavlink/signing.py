@@ -17,8 +17,8 @@ Policy (PX4's ``mavlink_sign_control.cpp`` with the ``MAV_SIGN_CFG`` parameter):
   unsigned on every link (HEARTBEAT, RADIO_STATUS; PX4 takes ADSB_VEHICLE and COLLISION
   unsigned only on a traffic-receiver link, which this vehicle does not have). The links act
   on no unsigned HEARTBEAT then: it would keep the data-link-loss failsafe from firing;
-- with a key, SETUP_SIGNING must itself be correctly signed with that key (stricter than
-  PX4 with ``MAV_SIGN_CFG`` = 0, which lets any unsigned SETUP_SIGNING replace the key).
+- with a key, SETUP_SIGNING must itself be correctly signed with that key, whatever
+  ``MAV_SIGN_CFG`` (as current PX4; releases with ``MAV_SIGN_CFG`` = 0 let any replace it).
 
 Timestamps count 10 us since 2015-01-01 00:00 UTC. The wall clock reaches this module as an
 argument (the runner's monotonic ``wall_us`` plus :meth:`set_unix_offset_us`); outgoing
@@ -156,7 +156,8 @@ class MessageSigning:
     # ---- time --------------------------------------------------------------------------
 
     def set_unix_offset_us(self, offset_us: int) -> None:
-        """Unix time minus the ``wall_us`` the links are given (set once by the runner)."""
+        """Unix time minus the ``wall_us`` the links are given (set once by the runner;
+        until then timestamps only count up from the stored one, as in-process tests want)."""
         self._unix_offset_us = offset_us
 
     def now(self, wall_us: int) -> int:
