@@ -112,6 +112,7 @@ class Runner:
         self._flight: tuple[float, float] | None = None  # (sim_s, wall_s) arm -> disarm
         self._landed_mark: tuple[int, float] | None = None
         self._epoch_unix_us = time.time_ns() // 1000
+        vehicle.signing.set_unix_offset_us(self._epoch_unix_us - _wall_us())  # signing clock
         self.tlog: TlogWriter | None = None
         if options.log_dir is not None:
             options.log_dir.mkdir(parents=True, exist_ok=True)
@@ -161,10 +162,11 @@ class Runner:
                 data, addr = inbox.popleft()
                 if not link.admit(data, addr, wall):
                     continue  # another peer is alive: counted, never parsed
-                valid = ep.codec.valid_frames
+                valid = ep.peer_frames
                 v.receive(i, data, wall)
-                if ep.codec.valid_frames != valid:
-                    link.confirm(addr, wall)  # a CRC-checked frame: this sender is the peer
+                if ep.peer_frames != valid:
+                    # a CRC-checked frame (signed with our key when signing is required)
+                    link.confirm(addr, wall)
             wall_due = ep.next_wall_timer_us()
             if ep.wake_us <= now or (wall_due is not None and wall_due <= wall):
                 link.send(datagrams(ep.outgoing(now, wall)))

@@ -1,5 +1,5 @@
-"""The reliability suite of issue 11: every test under tests/reliability is marked
-``reliability`` (run it alone with ``pytest -m reliability``)."""
+"""The reliability suite of issue 11: every test in this folder is marked ``reliability``
+(select it with ``pytest -m reliability``; it runs in the default suite too)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ _HERE = Path(__file__).parent
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "reliability: the reliability suite of issue 11")
+    config.addinivalue_line("markers", "reliability: the security and reliability suite")
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

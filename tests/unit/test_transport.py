@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from autopilot.mavlink.codec import Codec
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import CommandRequest, Event
+from autopilot.mavlink.signing import MessageSigning
 from autopilot.sitl.runner import Runner, RunOptions
 from autopilot.sitl.transport import (
     PEER_TIMEOUT_US,
@@ -28,7 +29,7 @@ from autopilot.sitl.transport import (
     PortInUseError,
     UdpLink,
 )
-from tests.protocol.fake_gcs import make_vehicle
+from tests.protocol.fake_gcs import make_params, make_vehicle
 
 DEFAULT = ("127.0.0.1", 14540)
 A = ("127.0.0.1", 40001)
@@ -105,6 +106,7 @@ class FakeVehicle:
     endpoint: LinkEndpoint
     events: list[Event] = field(default_factory=list)
     now_us: int = 0
+    signing: MessageSigning = field(default_factory=lambda: MessageSigning(make_params()))
 
     @property
     def links(self) -> list[LinkEndpoint]:
