@@ -107,6 +107,7 @@ class FakeVehicle:
     events: list[Event] = field(default_factory=list)
     now_us: int = 0
     signing: MessageSigning = field(default_factory=lambda: MessageSigning(make_params()))
+    ulog: None = None
 
     @property
     def links(self) -> list[LinkEndpoint]:
