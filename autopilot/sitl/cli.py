@@ -125,6 +125,11 @@ TOOLS: tuple[tuple[str, str, str], ...] = (
     ("autopilot.tools.plan_tool", "plan", "offline planning: routes around no-fly zones, surveys"),
     ("autopilot.tools.report", "report", "plots, an animation and an HTML summary of a flight log"),
     (
+        "autopilot.tools.campaign",
+        "campaign",
+        "fly a spec's matrix of headless runs (pool or Ray): a Parquet table, an HTML summary",
+    ),
+    (
         "autopilot.tools.tune",
         "tune",
         "propose rate/attitude gains for a target loop bandwidth from the hover linear model;"
