@@ -148,6 +148,11 @@ BENCH_TOOLS: tuple[tuple[str, str, str], ...] = (
     ("autopilot.tools.plan_tool", "plan", "offline planning: routes around no-fly zones, surveys"),
     ("autopilot.tools.report", "report", "plots, an animation and an HTML summary of a flight log"),
     (
+        "autopilot.tools.campaign_bench",
+        "campaign",
+        "campaign throughput (runs per hour) on a local process pool and on local Ray",
+    ),
+    (
         "autopilot.tools.bench_thesis",
         "thesis",
         "fly the thesis's chapter-4 trajectories and score them beside its figures",

@@ -29,7 +29,6 @@ from autopilot.tools.campaign_exec import (
     split_done,
 )
 from autopilot.tools.campaign_output import (
-    SUMMARY,
     TABLE,
     import_pyarrow,
     write_summary,
@@ -88,7 +87,6 @@ def run_campaign(
         table_rows = [{**r, "report": pages.get(str(r["run_id"]))} for r in table_rows]
     table = write_table(table_rows, out_dir / TABLE)
     summary = write_summary(table_rows, out_dir, spec.name, k)
-    assert summary.name == SUMMARY
     return CampaignResult(tuple(table_rows), len(todo), len(done), table, summary)
 
 

@@ -239,6 +239,28 @@ def test_cross_track_landing_point_and_battery_by_hand() -> None:
     assert landing_point_ne([Item(22), Item(16)], path) is None
 
 
+def test_the_progress_line_counts_and_estimates_the_rest() -> None:
+    import io
+
+    from autopilot.tools.campaign_exec import Progress
+
+    now = [0.0]
+    out = io.StringIO()
+    bar = Progress(10, 2, stream=out, clock=lambda: now[0])
+    now[0] = 4.0
+    bar.update({"status": "ok"})
+    now[0] = 8.0
+    bar.update({"status": "failed"})
+    # 2 of the 8 runs to fly took 8 s: 6 more at 4 s each = 24 s
+    assert bar.line() == "campaign: 4/10 runs (2 skipped, 1 failed), 8 s elapsed, ETA 24 s"
+    assert out.getvalue().count("\r") == 2
+
+
+def test_bench_campaign_refuses_a_bad_count(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "campaign", "--runs", "0"]) == 2
+    assert capsys.readouterr().err == "hexsitl: error: --runs: 0 must be within 1..1000\n"
+
+
 def test_without_ray_one_line_names_the_package(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     with pytest.raises(ConfigError, match=r"^--ray: needs the 'ray' package"):
