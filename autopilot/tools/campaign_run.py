@@ -200,11 +200,7 @@ def score(v: Any, texts: list[str], reached: set[int]) -> dict[str, Any]:
     log = {c: arr[:, i] for i, c in enumerate(COLUMNS)}
     home = v.config.home
     items = v.uploaded_mission
-    path_ne = [(0.0, 0.0)]  # the vehicle starts at home
-    for it in items:
-        if it.command in _NAV_WITH_POSITION and it.frame in _GLOBAL_FRAMES and (it.x or it.y):
-            n, e, _ = home.to_ned(it.lat_deg, it.lon_deg, home.alt_m)
-            path_ne.append((n, e))
+    path_ne = planned_path_ne(items, home)
     in_mission = (log["custom_mode"] == float(custom_mode(MAIN_AUTO, SUB_AUTO_MISSION))) & (
         log["on_ground"] < 0.5
     )
@@ -242,6 +238,19 @@ def score(v: Any, texts: list[str], reached: set[int]) -> dict[str, Any]:
         "false_reports": counts.false_tracks,
         "sim_s": v.now_us * 1e-6,
     }
+
+
+def planned_path_ne(items: Any, home: Any) -> list[tuple[float, float]]:
+    """The plan's horizontal path about home (m): home, then every item with a place, and
+    home again at an RTL item (which the mission flies in AUTO.MISSION)."""
+    path_ne = [(0.0, 0.0)]  # the vehicle starts at home
+    for it in items:
+        if it.command in _NAV_WITH_POSITION and it.frame in _GLOBAL_FRAMES and (it.x or it.y):
+            n, e, _ = home.to_ned(it.lat_deg, it.lon_deg, home.alt_m)
+            path_ne.append((n, e))
+        elif it.command == _NAV_RTL:
+            path_ne.append((0.0, 0.0))
+    return path_ne
 
 
 def cross_track_m(path_ne: list[tuple[float, float]], n_m: np.ndarray, e_m: np.ndarray) -> float:

@@ -22,6 +22,7 @@ from autopilot.tools.campaign_run import (
     battery_used_mah,
     cross_track_m,
     landing_point_ne,
+    planned_path_ne,
 )
 from autopilot.tools.campaign_spec import load_spec
 
@@ -217,6 +218,18 @@ def test_gnss_outage_and_failure_become_timed_events(tmp_path: Path) -> None:
         (5_000_000, 101, 1, 2),
         (6_500_000, 4, 0, 0),
     ]
+
+
+def test_the_planned_path_returns_home_at_an_rtl_item(tmp_path: Path) -> None:
+    from autopilot.lib.geodesy import PX4_SITL_HOME
+    from autopilot.sitl.qgc_plan import load_plan
+
+    # the bench's one-leg lawnmower: take-off at home, (20, 0), (40, 0), RTL
+    items = load_plan(_hop(tmp_path))[0]
+    path = planned_path_ne(items, PX4_SITL_HOME)
+    # degE7 steps are ~1.1 cm of latitude: equal within 2 cm
+    flat = [x for p in path for x in p]
+    assert flat == pytest.approx([0.0, 0.0, 0.0, 0.0, 20.0, 0.0, 40.0, 0.0, 0.0, 0.0], abs=0.02)
 
 
 def test_cross_track_landing_point_and_battery_by_hand() -> None:
