@@ -75,8 +75,11 @@ class Progress:
         self._stream.flush()
 
 
-def _record(run: RunSpec, row: Row, on_row: Callable[[Row], None]) -> None:
-    write_row(run.run_dir, row)
+def _record(run: RunSpec, row: Row, on_row: Callable[[Row], None], persist: bool = True) -> None:
+    """Hand the row on; write it (a finished run) unless its worker died: a rerun flies
+    such a run again (the failure was the process's, not necessarily the run's)."""
+    if persist:
+        write_row(run.run_dir, row)
     on_row(row)
 
 
@@ -87,7 +90,8 @@ def run_serial(runs: Iterable[RunSpec], on_row: Callable[[Row], None]) -> None:
 
 
 def run_pool(runs: Sequence[RunSpec], workers: int, on_row: Callable[[Row], None]) -> None:
-    """The runs on ``workers`` local processes; a worker that dies fails its run only."""
+    """The runs on ``workers`` local processes. A worker process that dies breaks the pool:
+    the runs not finished then get failed rows that are not written (a rerun flies them)."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     if not runs:
@@ -98,8 +102,9 @@ def run_pool(runs: Sequence[RunSpec], workers: int, on_row: Callable[[Row], None
             r = futures[fut]
             try:
                 row = fut.result()
-            except Exception as exc:  # the process died: a failed row
-                row = failed_row(r, f"worker: {type(exc).__name__}: {exc}")
+            except Exception as exc:  # the process died: a failed row, not persisted
+                _record(r, failed_row(r, f"worker: {type(exc).__name__}: {exc}"), on_row, False)
+                continue
             _record(r, row, on_row)
 
 
@@ -144,8 +149,9 @@ def run_ray(
                 r = pending.pop(ref)
                 try:
                     row = ray.get(ref)
-                except Exception as exc:  # the task's process died
-                    row = failed_row(r, f"ray: {type(exc).__name__}: {exc}")
+                except Exception as exc:  # the task's process died: not persisted
+                    _record(r, failed_row(r, f"ray: {type(exc).__name__}: {exc}"), on_row, False)
+                    continue
                 _record(r, row, on_row)
     finally:
         if started:

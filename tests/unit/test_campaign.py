@@ -116,6 +116,38 @@ def test_a_crashing_run_is_a_failed_row_and_the_campaign_goes_on(
     assert read_table(res.table)[1]["error"] == err
 
 
+def test_a_dead_worker_fails_its_runs_without_writing_them_so_a_rerun_flies_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import multiprocessing
+    import os
+
+    from autopilot.sitl.vehicle import Vehicle
+    from autopilot.tools.campaign_spec import vehicle_seed
+
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the patched tick reaches the workers only through fork")
+    doomed = vehicle_seed(3, 0)
+    tick = Vehicle.tick
+
+    def dying_tick(self: Vehicle) -> None:
+        if self.config.seed == doomed and self.now_us >= 1_000_000:
+            os._exit(3)  # the worker process dies (as killed by the OOM killer)
+        tick(self)
+
+    monkeypatch.setattr(Vehicle, "tick", dying_tick)
+    spec = _spec(tmp_path, "", head="seeds = 3\n", max_sim_s=2.0)
+    first = run_campaign(spec, tmp_path / "out", workers=2, progress=False)
+    lost = [r for r in first.rows if r["status"] != "ok"]
+    assert first.rows[0] in lost
+    assert str(first.rows[0]["error"]).startswith("worker: BrokenProcessPool")
+    assert not (tmp_path / "out" / "runs" / str(first.rows[0]["run_id"]) / "row.json").exists()
+    monkeypatch.setattr(Vehicle, "tick", tick)
+    again = run_campaign(spec, tmp_path / "out", workers=2, progress=False)
+    assert (again.flown, again.skipped) == (len(lost), 3 - len(lost))
+    assert [r["status"] for r in again.rows] == ["ok"] * 3
+
+
 def test_one_hop_lands_home_with_every_item_reached(tmp_path: Path) -> None:
     spec = _spec(tmp_path, "", max_sim_s=200.0, worst=1)
     res = run_campaign(spec, tmp_path / "out", workers=0, progress=False)
