@@ -15,14 +15,19 @@ import math
 import os
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from autopilot.tools.campaign_spec import RunSpec
+
+if TYPE_CHECKING:
+    from autopilot.lib.geodesy import GeoOrigin
+    from autopilot.msg.mission_item import MissionItem
+    from autopilot.sitl.vehicle import Vehicle
 
 ROW_FILE = "row.json"
 LOG_DIR = "log"
@@ -73,7 +78,7 @@ def _blank_row(run: RunSpec) -> dict[str, Any]:
     return row
 
 
-def _build(run: RunSpec) -> Any:
+def _build(run: RunSpec) -> Vehicle:
     """The run's vehicle, with the spec's scenario variant, parameters and plan."""
     from autopilot.params.registry import default_store
     from autopilot.sitl.vehicle import Vehicle, VehicleConfig
@@ -155,7 +160,7 @@ def _json_safe(row: dict[str, Any]) -> dict[str, Any]:
 def _fly_and_score(run: RunSpec) -> dict[str, Any]:
     from autopilot.msg.commander_events import ItemReached
 
-    v = _build(run)
+    v: Any = _build(run)  # Any: two of its methods are wrapped below
     texts: list[str] = []
     reached: set[int] = set()
     broadcast = v.broadcast_statustext
@@ -188,7 +193,7 @@ def _fly_and_score(run: RunSpec) -> dict[str, Any]:
     return score(v, texts, reached)
 
 
-def score(v: Any, texts: list[str], reached: set[int]) -> dict[str, Any]:
+def score(v: Vehicle, texts: list[str], reached: set[int]) -> dict[str, Any]:
     """The row's figures from a flown vehicle (truth read for scoring only)."""
     from autopilot.commander.px4_modes import MAIN_AUTO, SUB_AUTO_MISSION, custom_mode
     from autopilot.navigation.mission_executor import COMPLETE
@@ -240,7 +245,7 @@ def score(v: Any, texts: list[str], reached: set[int]) -> dict[str, Any]:
     }
 
 
-def planned_path_ne(items: Any, home: Any) -> list[tuple[float, float]]:
+def planned_path_ne(items: Sequence[MissionItem], home: GeoOrigin) -> list[tuple[float, float]]:
     """The plan's horizontal path about home (m): home, then every item with a place, and
     home again at an RTL item (which the mission flies in AUTO.MISSION)."""
     path_ne = [(0.0, 0.0)]  # the vehicle starts at home
