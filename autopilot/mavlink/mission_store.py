@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Iterable
+from collections.abc import Hashable, Iterable
 
 from autopilot.msg.mission_item import (
     MISSION_TYPE_FENCE,
@@ -52,14 +52,66 @@ def plan_id(items: Iterable[MissionItem]) -> int:
     return crc or 1
 
 
-class MissionStore:
-    """Plans per mission type with their plan ids; replaced whole, never edited in place."""
+class TransferLock:
+    """The one mission transfer of the vehicle, across every link and peer.
 
-    __slots__ = ("_ids", "_plans")
+    As PX4's static ``MavlinkMissionManager::_transfer_in_progress``: while one peer
+    uploads (or downloads), a second peer's MISSION_COUNT, MISSION_REQUEST_LIST or
+    MISSION_CLEAR_ALL is refused, so two ground stations cannot both be told ACCEPTED
+    while the last writer silently wins. A holder that stops talking loses the lock
+    ``stale_us`` of wall time after it was last heard (PX4's 5 s protocol timeout), so a
+    vanished peer cannot block uploads forever even if its link is never polled again.
+    """
+
+    __slots__ = ("_holder", "_touched_us")
+
+    def __init__(self) -> None:
+        self._holder: Hashable | None = None
+        self._touched_us = 0
+
+    @property
+    def holder(self) -> Hashable | None:
+        return self._holder
+
+    def acquire(self, holder: Hashable, wall_us: int, stale_us: int) -> bool:
+        """Take the lock for ``holder`` unless another live holder has it."""
+        if (
+            self._holder is not None
+            and self._holder != holder
+            and wall_us - self._touched_us < stale_us
+        ):
+            return False
+        self._holder = holder
+        self._touched_us = wall_us
+        return True
+
+    def holds(self, holder: Hashable) -> bool:
+        return self._holder is not None and self._holder == holder
+
+    def touch(self, holder: Hashable, wall_us: int) -> None:
+        """``holder`` made progress: its lock is fresh again (no-op for anyone else)."""
+        if self.holds(holder):
+            self._touched_us = wall_us
+
+    def release(self, holder: Hashable) -> None:
+        """Free the lock if ``holder`` has it (a lock lost to a stale take-over stays)."""
+        if self.holds(holder):
+            self._holder = None
+
+
+class MissionStore:
+    """Plans per mission type with their plan ids; replaced whole, never edited in place.
+
+    It also carries the vehicle's one :class:`TransferLock`, since it is the object every
+    link shares.
+    """
+
+    __slots__ = ("_ids", "_plans", "transfer_lock")
 
     def __init__(self) -> None:
         self._plans: dict[int, tuple[MissionItem, ...]] = {t: () for t in MISSION_TYPES}
         self._ids: dict[int, int] = {t: 0 for t in MISSION_TYPES}
+        self.transfer_lock = TransferLock()
 
     @staticmethod
     def _check(mission_type: int) -> None:

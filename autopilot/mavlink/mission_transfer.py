@@ -11,6 +11,12 @@ is replaced on that final ACK, so a failed upload leaves the old plan. Download:
 MISSION_REQUEST_LIST -> MISSION_COUNT -> we answer each request (in its form) -> the client
 ACKs. Retries run on wall time (a peer's round trip does
 not speed up with the simulation).
+
+One transfer at a time per vehicle, as PX4: the store's :class:`TransferLock` is held by
+(this link, peer) from MISSION_COUNT (or MISSION_REQUEST_LIST) until the final ACK, the
+last item served, a failure or the 5 s wall-time timeout; meanwhile any other peer, on
+this link or another, gets MISSION_ACK ``BUSY_RESULT`` and a STATUSTEXT, and the first
+transfer carries on untouched.
 """
 
 from __future__ import annotations
@@ -32,6 +38,9 @@ ItemValidator = Callable[[MissionItem], int]
 PlanValidator = Callable[[int, tuple[MissionItem, ...]], tuple[int, str]]
 
 ACCEPTED = mavlink2.MAV_MISSION_ACCEPTED
+BUSY_RESULT = mavlink2.MAV_MISSION_DENIED
+"""The answer to a second peer while a transfer runs ("not accepting mission commands from
+this communication partner"; PX4 sends the generic MAV_MISSION_ERROR)."""
 _SEV_WARNING = mavlink2.MAV_SEVERITY_WARNING
 _SEV_INFO = mavlink2.MAV_SEVERITY_INFO
 
@@ -149,6 +158,8 @@ class _Download:
     last_activity_us: int
     got_request: bool = False
     count_resends: int = 0
+    served_all: bool = False
+    """The last item went out: the transfer lock is free, only the client's ACK is awaited."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -199,6 +210,9 @@ class MissionTransfer:
         self.uploads_ok = 0
         self.uploads_failed = 0
         self.ignored = 0
+        self.refused_busy = 0
+        """Transfers refused because another peer's transfer was in progress."""
+        self._lock = store.transfer_lock
 
     @property
     def uploading(self) -> bool:
@@ -232,13 +246,32 @@ class MissionTransfer:
         elif t == "MISSION_ACK":
             self._on_ack(msg, peer)
         elif t == "MISSION_CLEAR_ALL":
-            return self._on_clear(msg.mission_type, peer)
+            return self._on_clear(msg.mission_type, peer, wall_us)
         elif t == "MISSION_SET_CURRENT":
             n = len(self._store.get(mavlink2.MAV_MISSION_TYPE_MISSION))
             if 0 <= msg.seq < n:
                 return [MissionSetCurrent(msg.seq)]
             self._notify(_SEV_WARNING, f"Set current item {msg.seq}: out of range (0..{n - 1})")
         return []
+
+    def _claim(self, peer: tuple[int, int], wall_us: int, what: str, mission_type: int) -> bool:
+        """Take the vehicle's transfer lock for ``peer`` on this link, or refuse it as busy."""
+        if self._lock.acquire((self, peer), wall_us, self.timeout_us):
+            return True
+        self.refused_busy += 1
+        self._ack(peer, BUSY_RESULT, mission_type)
+        # <= 50 characters: one STATUSTEXT
+        self._notify(_SEV_WARNING, f"Mission {what} by {peer[0]}/{peer[1]} refused: busy")
+        return False
+
+    def _release(self, peer: tuple[int, int]) -> None:
+        """Free the lock unless ``peer`` still has an upload or download running here."""
+        up, down = self._up, self._down
+        if up is not None and up.peer == peer:
+            return
+        if down is not None and down.peer == peer and not down.served_all:
+            return
+        self._lock.release((self, peer))
 
     def _ack(self, peer: tuple[int, int], result: int, mission_type: int) -> None:
         self._send(mavlink2.MAVLink_mission_ack_message(peer[0], peer[1], result, mission_type))
@@ -264,13 +297,17 @@ class MissionTransfer:
         if mtype not in MISSION_TYPES:
             self._ack(peer, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)
             return []
-        self._up = None  # a new COUNT restarts any upload on this link
+        if not self._claim(peer, wall_us, "upload", mtype):
+            return []
+        self._up = None  # a new COUNT restarts the peer's own upload
         self._done = None
         if msg.count == 0:
+            self._release(peer)
             self._store.clear(mtype)
             self._ack(peer, ACCEPTED, mtype)
             return [MissionCleared(mtype)]
         if msg.count > self.max_items:
+            self._release(peer)
             self._ack(peer, mavlink2.MAV_MISSION_NO_SPACE, mtype)
             self._notify(_SEV_WARNING, f"Plan of {msg.count} items: at most {self.max_items}")
             return []
@@ -291,6 +328,7 @@ class MissionTransfer:
         self._ack(peer, result, mission_type)
         self._notify(_SEV_WARNING, f"Plan item {seq} rejected: {_result_name(result)}")
         self._up = None
+        self._release(peer)
         self.uploads_failed += 1
         return []
 
@@ -317,6 +355,7 @@ class MissionTransfer:
             return self._fail_upload_item(item.seq, item.mission_type, result, peer)
         up.items.append(item)
         up.last_progress_us = wall_us
+        self._lock.touch((self, peer), wall_us)
         if len(up.items) < up.count:
             self._request(up, len(up.items), wall_us)
             return []
@@ -324,6 +363,13 @@ class MissionTransfer:
 
     def _finish_upload(self, up: _Upload, wall_us: int) -> list[Event]:
         self._up = None
+        if not self._lock.holds((self, up.peer)):
+            # stale for the lock's timeout and taken over by another peer meanwhile
+            self._ack(up.peer, mavlink2.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
+            self._notify(_SEV_WARNING, "Plan upload cancelled: timed out")
+            self.uploads_failed += 1
+            return []
+        self._release(up.peer)
         items = tuple(up.items)
         result, text = self._validate_plan(up.mission_type, items)
         self._done = _Done(up.mission_type, up.count, up.peer, result, wall_us)
@@ -341,12 +387,16 @@ class MissionTransfer:
         if mission_type not in MISSION_TYPES:
             self._ack(peer, mavlink2.MAV_MISSION_UNSUPPORTED, mission_type)
             return
+        if not self._claim(peer, wall_us, "download", mission_type):
+            return
         items = self._store.get(mission_type)
         self._send(
             mavlink2.MAVLink_mission_count_message(peer[0], peer[1], len(items), mission_type)
         )
         # count 0: the client ACKs at once and nothing more is expected of us
         self._down = _Download(mission_type, items, peer, wall_us, wall_us) if items else None
+        if not items:
+            self._release(peer)
 
     def _on_request(
         self, msg: MAVLinkMessage, peer: tuple[int, int], wall_us: int, legacy: bool
@@ -356,6 +406,13 @@ class MissionTransfer:
             down.got_request = True
             down.last_activity_us = wall_us
             items = down.items
+            if msg.seq == len(items) - 1:
+                # the last item served ends the lock (PX4: a new list may start even if the
+                # client's ACK is lost); ``_down`` still takes that ACK
+                down.served_all = True
+                self._release(peer)
+            else:
+                self._lock.touch((self, peer), wall_us)
         elif msg.mission_type in MISSION_TYPES:
             items = self._store.get(msg.mission_type)  # a request without a list: serve it
         else:
@@ -381,13 +438,18 @@ class MissionTransfer:
             return
         if up is not None and up.peer == peer and up.mission_type == msg.mission_type:
             self._up = None  # the client cancelled its upload: the old plan stays
+            self._release(peer)
             self.uploads_failed += 1
             return
         down = self._down
         if down is not None and down.peer == peer and down.mission_type == msg.mission_type:
             self._down = None
+            self._release(peer)
 
-    def _on_clear(self, mission_type: int, peer: tuple[int, int]) -> list[Event]:
+    def _on_clear(self, mission_type: int, peer: tuple[int, int], wall_us: int) -> list[Event]:
+        if not self._claim(peer, wall_us, "clear", mission_type):
+            return []
+        self._release(peer)
         if mission_type == mavlink2.MAV_MISSION_TYPE_ALL:
             for t in MISSION_TYPES:
                 self._store.clear(t)
@@ -427,6 +489,7 @@ class MissionTransfer:
         if up is not None:
             if wall_us - up.last_progress_us >= self.timeout_us:
                 self._up = None
+                self._release(up.peer)
                 self.uploads_failed += 1
                 self._ack(up.peer, mavlink2.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
                 self._notify(_SEV_WARNING, f"Plan upload timed out at item {len(up.items)}")
@@ -441,6 +504,7 @@ class MissionTransfer:
             return
         if wall_us - d.last_activity_us >= self.timeout_us:
             self._down = None  # the client went away (or its final ACK was lost)
+            self._release(d.peer)
         elif (
             not d.got_request
             and d.count_resends < self.count_resends
