@@ -99,7 +99,8 @@ def _flatten(item: Any, where: str) -> list[dict[str, Any]]:
     if kind == "SimpleItem":
         return [item]
     if kind == "ComplexItem":
-        inner = item.get("TransectStyleComplexItem", {}).get("Items")
+        ts = item.get("TransectStyleComplexItem", {})
+        inner = ts.get("Items") if isinstance(ts, dict) else None
         if not isinstance(inner, list):
             raise PlanFileError(
                 f"{where}: complex item {item.get('complexItemType')!r} has no generated Items"
@@ -119,7 +120,7 @@ def _item(seq: int, raw: dict[str, Any], where: str) -> PlanItem:
     try:
         command = int(raw["command"])
         frame = int(raw.get("frame", MAV_FRAME_GLOBAL_RELATIVE_ALT))
-    except (KeyError, TypeError, ValueError):
+    except (KeyError, TypeError, ValueError, OverflowError):
         raise PlanFileError(f"{where}: needs an integer 'command' and 'frame'") from None
     if frame in GLOBAL_FRAMES:
         lat, lon = (0.0 if math.isnan(v) else v for v in (p[4], p[5]))
@@ -127,6 +128,8 @@ def _item(seq: int, raw: dict[str, Any], where: str) -> PlanItem:
             raise PlanFileError(f"{where}: latitude/longitude {lat}, {lon} out of range")
         x, y = round(lat * 1e7), round(lon * 1e7)
     else:
+        if not all(math.isnan(v) or abs(v) < 2**31 for v in (p[4], p[5])):
+            raise PlanFileError(f"{where}: params[4..5] {p[4]}, {p[5]} out of int32 range")
         x, y = (0 if math.isnan(v) else round(v) for v in (p[4], p[5]))
     return PlanItem(
         seq=seq,
@@ -150,6 +153,8 @@ def parse_plan(text: str, source: str = "<plan>") -> Plan:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise PlanFileError(f"{source}: not JSON ({exc})") from None
+    except RecursionError:
+        raise PlanFileError(f"{source}: JSON nested too deeply") from None
     if not isinstance(data, dict) or data.get("fileType") != "Plan":
         raise PlanFileError(f"{source}: fileType must be 'Plan'")
     mission = data.get("mission")
@@ -181,6 +186,8 @@ def load_plan(path: Path | str) -> Plan:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise PlanFileError(f"{path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise PlanFileError(f"{path}: not a text file (invalid UTF-8)") from None
     return parse_plan(text, str(path))
 
 

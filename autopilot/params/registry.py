@@ -114,7 +114,12 @@ class ParamStore:
 
         The whole file is validated before anything is applied, so a bad file changes nothing.
         """
-        text = Path(path).read_text()
+        try:
+            text = Path(path).read_bytes().decode("utf-8")
+        except OSError as exc:
+            raise ParamError(f"{path}: {exc.strerror or exc}") from None
+        except UnicodeDecodeError:
+            raise ParamError(f"{path}: not a text file (invalid UTF-8)") from None
         pairs: list[tuple[str, float]] = []
         if path.suffix == ".toml":
             try:

@@ -6,8 +6,10 @@ A bad argument or config stops start-up with one line naming the field (exit cod
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import sys
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,6 +17,39 @@ from autopilot.lib.config_error import ConfigError
 from autopilot.lib.geodesy import GeoOrigin
 
 __all__ = ["ConfigError", "build_parser", "main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr (exit 2), like every other bad
+    input; ``--help`` still prints the usage."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(2, f"{self.prog}: error: {_one_line(message)}\n")
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _file_error(flag: str, path: Path, exc: Exception) -> ConfigError:
+    """``--flag: FILE: field: problem`` from a loader's error, naming the file once."""
+    msg = _one_line(str(exc))
+    return ConfigError(f"{flag}: {msg}" if str(path) in msg else f"{flag}: {path}: {msg}")
+
+
+def check_log_dir(path: Path, flag: str = "--log-dir") -> None:
+    """Create ``path`` and prove a file can be written in it, before the vehicle starts:
+    a log directory that fails only at the end would lose the whole flight."""
+    import tempfile
+
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{flag}: {path}: exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"{flag}: {path}: cannot write there: {exc.strerror or exc}") from None
 
 
 def _parse_home(text: str) -> GeoOrigin:
@@ -92,7 +127,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The whole command line. With ``argv`` only the tool module the command names is
     imported (the others get a help-only entry): ``hexsitl run`` must not pay for the
     planner's and the tuner's scipy imports (~1 s)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="hexsitl", description="MAVLink SITL hexacopter for fire-detection missions"
     )
     sub = parser.add_subparsers(dest="command", required=True)
@@ -183,7 +218,7 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
                 raise ConfigError(f"--scenario: no such file {args.scenario}")
             scenario = load_scenario(scenario_path)
         except ScenarioError as exc:
-            raise ConfigError(f"--scenario: {exc}") from None
+            raise _file_error("--scenario", scenario_path or args.scenario, exc) from None
     home = _parse_home(args.home) if args.home else scenario.home
     if args.seed < 0:
         raise ConfigError(f"--seed: {args.seed} must be >= 0")
@@ -198,14 +233,14 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
             vp, vehicle_params = load_vehicle_file(args.vehicle)
             store.set_many(vehicle_params, f"{args.vehicle} [params]")
         except (ValueError, ParamError) as exc:
-            raise ConfigError(f"--vehicle: {exc}") from None
+            raise _file_error("--vehicle", args.vehicle, exc) from None
     if args.params is not None:  # after the vehicle file's [params]: the user's word is last
         if not args.params.is_file():
             raise ConfigError(f"--params: no such file {args.params}")
         try:
             store.load_file(args.params)
         except ParamError as exc:
-            raise ConfigError(f"--params: {exc}") from None
+            raise _file_error("--params", args.params, exc) from None
     cfg = VehicleConfig(
         instance=args.instance,
         home=home,
@@ -224,7 +259,7 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         try:
             vehicle.preload_plan(args.mission)
         except PlanError as exc:
-            raise ConfigError(f"--mission: {exc}") from None
+            raise _file_error("--mission", args.mission, exc) from None
     return vehicle
 
 
@@ -236,8 +271,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         val = getattr(args, name)
         if val is not None and not 0 <= val <= 65535:
             raise ConfigError(f"--{name.replace('_', '-')}: {val} is not a UDP port")
-    if args.exit_after is not None and args.exit_after <= 0:
-        raise ConfigError(f"--exit-after: {args.exit_after:g} must be > 0")
+    if args.exit_after is not None and not (args.exit_after > 0 and math.isfinite(args.exit_after)):
+        raise ConfigError(f"--exit-after: {args.exit_after:g} must be finite and > 0")
+    if args.log_dir is not None:
+        check_log_dir(args.log_dir)
     vehicle = _build_vehicle(args)
     ports = RunOptions.ports_for_instance(args.instance)
     overrides = {
@@ -277,6 +314,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     if args.seed < 0:
         raise ConfigError(f"--seed: {args.seed} must be >= 0")
+    check_log_dir(args.log_dir)
     return run_demo(_parse_speedup(args.speedup), args.log_dir, args.seed)
 
 
@@ -332,7 +370,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "tool_module", None):
             return _run_tool(args)
     except ConfigError as exc:
-        print(f"hexsitl: error: {exc}", file=sys.stderr)
+        print(f"hexsitl: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
     parser.error(f"unknown command {args.command}")
     return 2

@@ -31,144 +31,218 @@ CMD_RALLY_POINT = 5100
 
 
 class PlanError(ValueError):
-    """A .plan file that cannot be read; the message names the file and the field."""
+    """A .plan file that cannot be read; the message names the file and the field
+    (as a JSON path: ``mission.items[3].params[4]``)."""
 
 
-def _num(v: Any) -> float:
-    return math.nan if v is None else float(v)
+_INT32_MAX = 2**31 - 1
 
 
-def _simple_items(item: dict[str, Any], path: Path) -> list[dict[str, Any]]:
+def _show(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+class _Reader:
+    """Typed access to the parsed JSON: every wrong shape or value becomes one PlanError
+    naming the file and the field, never a KeyError/TypeError from deep inside."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def error(self, where: str, what: str) -> PlanError:
+        return PlanError(f"{self.path}: {where}: {what}")
+
+    def obj(self, v: Any, where: str) -> dict[str, Any]:
+        if not isinstance(v, dict):
+            raise self.error(where, f"expected an object, got {_show(v)}")
+        return v
+
+    def get_obj(self, parent: dict[str, Any], key: str, where: str) -> dict[str, Any]:
+        """An optional sub-object (absent: empty)."""
+        return self.obj(parent.get(key, {}), f"{where}{key}")
+
+    def get_list(self, parent: dict[str, Any], key: str, where: str) -> list[Any]:
+        """An optional list (absent: empty)."""
+        v = parent.get(key, [])
+        if not isinstance(v, list):
+            raise self.error(f"{where}{key}", f"expected a list, got {_show(v)}")
+        return v
+
+    def number(self, v: Any, where: str, null_ok: bool = False) -> float:
+        """A JSON number as float; ``null`` is NaN ("vehicle default") where allowed."""
+        if v is None and null_ok:
+            return math.nan
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.error(where, f"expected a number, got {_show(v)}")
+        try:
+            return float(v)
+        except OverflowError:
+            raise self.error(where, f"number out of range: {_show(v)}") from None
+
+    def finite(self, v: Any, where: str, lo: float, hi: float) -> float:
+        x = self.number(v, where)
+        if not lo <= x <= hi:  # also refuses NaN
+            raise self.error(where, f"expected a number in {lo:g}..{hi:g}, got {_show(v)}")
+        return x
+
+    def integer(self, v: Any, where: str, lo: int, hi: int) -> int:
+        x = self.number(v, where)
+        if not (x.is_integer() and lo <= x <= hi):
+            raise self.error(where, f"expected an integer in {lo}..{hi}, got {_show(v)}")
+        return int(x)
+
+    def lat_lon(self, v: Any, where: str) -> tuple[int, int]:
+        """A ``[lat, lon]`` pair (degrees) as degE7."""
+        if not isinstance(v, list) or len(v) < 2:
+            raise self.error(where, f"expected [lat, lon], got {_show(v)}")
+        lat = self.finite(v[0], f"{where}[0]", -90.0, 90.0)
+        lon = self.finite(v[1], f"{where}[1]", -180.0, 180.0)
+        return _degE7(lat), _degE7(lon)
+
+
+def _simple_items(r: _Reader, item: Any, where: str) -> list[tuple[str, dict[str, Any]]]:
+    """The SimpleItems of one mission item (a ComplexItem's generated ones), with paths."""
+    item = r.obj(item, where)
     kind = item.get("type")
     if kind == "SimpleItem":
-        return [item]
+        return [(where, item)]
     if kind == "ComplexItem":
-        inner = item.get("TransectStyleComplexItem", {}).get("Items")
-        if inner is None:
-            raise PlanError(f"{path}: complex item {item.get('complexItemType')} has no Items")
-        out: list[dict[str, Any]] = []
-        for sub in inner:
-            out.extend(_simple_items(sub, path))
+        ts = r.get_obj(item, "TransectStyleComplexItem", f"{where}.")
+        inner_where = f"{where}.TransectStyleComplexItem.Items"
+        if "Items" not in ts:
+            raise r.error(
+                inner_where, f"missing (complex item {_show(item.get('complexItemType'))})"
+            )
+        inner = r.get_list(ts, "Items", f"{where}.TransectStyleComplexItem.")
+        out: list[tuple[str, dict[str, Any]]] = []
+        for i, sub in enumerate(inner):
+            out.extend(_simple_items(r, sub, f"{inner_where}[{i}]"))
         return out
-    raise PlanError(f"{path}: mission item of unknown type {kind!r}")
+    raise r.error(f"{where}.type", f"expected 'SimpleItem' or 'ComplexItem', got {_show(kind)}")
 
 
 def _degE7(v: float) -> int:
     return round(v * 1e7)
 
 
-def load_plan(path: Path) -> dict[int, tuple[MissionItem, ...]]:
-    """Return {mission_type: items} for the mission, fence and rally parts of a .plan."""
-    path = Path(path)
+def _read_json(path: Path) -> Any:
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise PlanError(f"{path}: {exc}") from None
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise PlanError(f"{path}: {exc.strerror or exc}") from None
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise PlanError(f"{path}: not a text file (invalid UTF-8)") from None
+    except json.JSONDecodeError as exc:
+        raise PlanError(f"{path}: not JSON: {exc}") from None
+    except RecursionError:
+        raise PlanError(f"{path}: JSON nested too deeply") from None
+
+
+def _mission_item(r: _Reader, seq: int, where: str, it: dict[str, Any]) -> MissionItem:
+    params = it.get("params")
+    if not isinstance(params, list) or len(params) != 7:
+        raise r.error(f"{where}.params", f"expected a list of 7 values, got {_show(params)}")
+    p = [r.number(x, f"{where}.params[{i}]", null_ok=True) for i, x in enumerate(params)]
+    frame = r.integer(it.get("frame", MAV_FRAME_GLOBAL_RELATIVE_ALT), f"{where}.frame", 0, 255)
+    if "command" not in it:
+        raise r.error(f"{where}.command", "missing")
+    command = r.integer(it["command"], f"{where}.command", 0, 65535)
+    auto = it.get("autoContinue", True)
+    if not isinstance(auto, bool):
+        raise r.error(f"{where}.autoContinue", f"expected true or false, got {_show(auto)}")
+    has_pos = frame != MAV_FRAME_MISSION and math.isfinite(p[4]) and math.isfinite(p[5])
+    x = y = 0
+    if has_pos:
+        x = _degE7(r.finite(p[4], f"{where}.params[4]", -90.0, 90.0))
+        y = _degE7(r.finite(p[5], f"{where}.params[5]", -180.0, 180.0))
+    return MissionItem(
+        seq=seq,
+        frame=frame,
+        command=command,
+        current=1 if seq == 0 else 0,
+        autocontinue=1 if auto else 0,
+        param1=p[0],
+        param2=p[1],
+        param3=p[2],
+        param4=p[3],
+        x=x,
+        y=y,
+        z=p[6] if math.isfinite(p[6]) else 0.0,
+        mission_type=MISSION_TYPE_MISSION,
+    )
+
+
+def load_plan(path: Path) -> dict[int, tuple[MissionItem, ...]]:
+    """Return {mission_type: items} for the mission, fence and rally parts of a .plan.
+
+    Any problem (unreadable, not UTF-8 JSON, a wrong type or value anywhere) raises
+    :class:`PlanError` naming the file and the field; nothing else escapes.
+    """
+    path = Path(path)
+    r = _Reader(path)
+    data = r.obj(_read_json(path), "top level")
     if data.get("fileType") != "Plan":
-        raise PlanError(f"{path}: fileType must be 'Plan'")
-    mission = data.get("mission", {})
-    raw: list[dict[str, Any]] = []
-    for it in mission.get("items", []):
-        raw.extend(_simple_items(it, path))
-    items: list[MissionItem] = []
-    for seq, it in enumerate(raw):
-        params = list(it.get("params", []))
-        if len(params) != 7:
-            raise PlanError(f"{path}: mission item {seq}: params must have 7 values")
-        p = [_num(x) for x in params]
-        frame = int(it.get("frame", MAV_FRAME_GLOBAL_RELATIVE_ALT))
-        has_pos = frame != MAV_FRAME_MISSION and math.isfinite(p[4]) and math.isfinite(p[5])
-        items.append(
-            MissionItem(
-                seq=seq,
-                frame=frame,
-                command=int(it["command"]),
-                current=1 if seq == 0 else 0,
-                autocontinue=1 if it.get("autoContinue", True) else 0,
-                param1=p[0],
-                param2=p[1],
-                param3=p[2],
-                param4=p[3],
-                x=_degE7(p[4]) if has_pos else 0,
-                y=_degE7(p[5]) if has_pos else 0,
-                z=p[6] if math.isfinite(p[6]) else 0.0,
-                mission_type=MISSION_TYPE_MISSION,
-            )
-        )
+        raise r.error("fileType", f"must be 'Plan', got {_show(data.get('fileType'))}")
+    mission = r.get_obj(data, "mission", "")
+    raw: list[tuple[str, dict[str, Any]]] = []
+    for i, it in enumerate(r.get_list(mission, "items", "mission.")):
+        raw.extend(_simple_items(r, it, f"mission.items[{i}]"))
+    items = tuple(_mission_item(r, seq, where, it) for seq, (where, it) in enumerate(raw))
+    if len(items) > _INT32_MAX:  # pragma: no cover - memory runs out long before
+        raise r.error("mission.items", "too many items")
     fence: list[MissionItem] = []
-    geo = data.get("geoFence", {})
-    for poly in geo.get("polygons", []):
-        pts = poly.get("polygon", [])
-        cmd = (
-            CMD_FENCE_POLYGON_INCLUSION
-            if poly.get("inclusion", True)
-            else (CMD_FENCE_POLYGON_EXCLUSION)
-        )
-        for lat, lon in pts:
+    geo = r.get_obj(data, "geoFence", "")
+    for i, poly in enumerate(r.get_list(geo, "polygons", "geoFence.")):
+        where = f"geoFence.polygons[{i}]"
+        poly = r.obj(poly, where)
+        pts = r.get_list(poly, "polygon", f"{where}.")
+        inclusion = poly.get("inclusion", True)
+        if not isinstance(inclusion, bool):
+            raise r.error(f"{where}.inclusion", f"expected true or false, got {_show(inclusion)}")
+        cmd = CMD_FENCE_POLYGON_INCLUSION if inclusion else CMD_FENCE_POLYGON_EXCLUSION
+        for k, pt in enumerate(pts):
+            lat, lon = r.lat_lon(pt, f"{where}.polygon[{k}]")
             fence.append(
                 MissionItem(
-                    len(fence),
-                    MAV_FRAME_GLOBAL,
-                    cmd,
-                    0,
-                    1,
-                    float(len(pts)),
-                    0,
-                    0,
-                    0,
-                    _degE7(lat),
-                    _degE7(lon),
-                    0.0,
-                    MISSION_TYPE_FENCE,
+                    len(fence), MAV_FRAME_GLOBAL, cmd, 0, 1, float(len(pts)), 0, 0, 0,
+                    lat, lon, 0.0, MISSION_TYPE_FENCE,
                 )
-            )
-    for circ in geo.get("circles", []):
-        c = circ.get("circle", {})
-        lat, lon = c.get("center", [0.0, 0.0])
-        cmd = (
-            CMD_FENCE_CIRCLE_INCLUSION
-            if circ.get("inclusion", True)
-            else (CMD_FENCE_CIRCLE_EXCLUSION)
-        )
+            )  # fmt: skip
+    for i, circ in enumerate(r.get_list(geo, "circles", "geoFence.")):
+        where = f"geoFence.circles[{i}]"
+        circ = r.obj(circ, where)
+        c = r.get_obj(circ, "circle", f"{where}.")
+        lat, lon = r.lat_lon(c.get("center", [0.0, 0.0]), f"{where}.circle.center")
+        radius = r.finite(c.get("radius", 0.0), f"{where}.circle.radius", 0.0, 1e7)
+        inclusion = circ.get("inclusion", True)
+        if not isinstance(inclusion, bool):
+            raise r.error(f"{where}.inclusion", f"expected true or false, got {_show(inclusion)}")
+        cmd = CMD_FENCE_CIRCLE_INCLUSION if inclusion else CMD_FENCE_CIRCLE_EXCLUSION
         fence.append(
             MissionItem(
-                len(fence),
-                MAV_FRAME_GLOBAL,
-                cmd,
-                0,
-                1,
-                float(c.get("radius", 0.0)),
-                0,
-                0,
-                0,
-                _degE7(lat),
-                _degE7(lon),
-                0.0,
+                len(fence), MAV_FRAME_GLOBAL, cmd, 0, 1, radius, 0, 0, 0, lat, lon, 0.0,
                 MISSION_TYPE_FENCE,
             )
-        )
+        )  # fmt: skip
     rally: list[MissionItem] = []
-    for pt in data.get("rallyPoints", {}).get("points", []):
-        lat, lon, alt = pt
+    rally_pts = r.get_list(r.get_obj(data, "rallyPoints", ""), "points", "rallyPoints.")
+    for i, pt in enumerate(rally_pts):
+        where = f"rallyPoints.points[{i}]"
+        if not isinstance(pt, list) or len(pt) != 3:
+            raise r.error(where, f"expected [lat, lon, alt], got {_show(pt)}")
+        lat, lon = r.lat_lon(pt, where)
+        alt = r.finite(pt[2], f"{where}[2]", -1e5, 1e5)
         rally.append(
             MissionItem(
-                len(rally),
-                MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                CMD_RALLY_POINT,
-                0,
-                1,
-                0,
-                0,
-                0,
-                0,
-                _degE7(lat),
-                _degE7(lon),
-                float(alt),
-                MISSION_TYPE_RALLY,
+                len(rally), MAV_FRAME_GLOBAL_RELATIVE_ALT, CMD_RALLY_POINT, 0, 1, 0, 0, 0, 0,
+                lat, lon, alt, MISSION_TYPE_RALLY,
             )
-        )
+        )  # fmt: skip
     return {
-        MISSION_TYPE_MISSION: tuple(items),
+        MISSION_TYPE_MISSION: items,
         MISSION_TYPE_FENCE: tuple(fence),
         MISSION_TYPE_RALLY: tuple(rally),
     }
