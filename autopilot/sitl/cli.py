@@ -305,7 +305,10 @@ def cmd_params(args: argparse.Namespace) -> int:
     text = markdown_reference(all_param_defs())
     sys.stdout.write(text)
     if args.write is not None:
-        args.write.write_text(text)
+        try:
+            args.write.write_text(text)
+        except OSError as exc:
+            raise ConfigError(f"--write: {args.write}: {exc.strerror or exc}") from None
     return 0
 
 
@@ -323,6 +326,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return _run_tool(args)
     from autopilot.tools.bench import bench_speed
 
+    if args.runs < 1:
+        raise ConfigError(f"--runs: {args.runs} must be >= 1")
     return bench_speed(runs=args.runs, as_json=args.json, with_client=not args.no_client)
 
 
@@ -371,6 +376,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run_tool(args)
     except ConfigError as exc:
         print(f"hexsitl: error: {_one_line(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.filename is None:
+            raise  # not a file named by the user (a socket, ...): a bug to see whole
+        # a file or directory the user named that a tool could not read or write
+        print(f"hexsitl: error: {exc.filename}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     parser.error(f"unknown command {args.command}")
     return 2
