@@ -127,7 +127,7 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The whole command line. With ``argv`` only the tool module the command names is
     imported (the others get a help-only entry): ``hexsitl run`` must not pay for the
     planner's and the tuner's scipy imports (~1 s)."""
-    parser = _Parser(
+    parser: argparse.ArgumentParser = _Parser(
         prog="hexsitl", description="MAVLink SITL hexacopter for fire-detection missions"
     )
     sub = parser.add_subparsers(dest="command", required=True)
