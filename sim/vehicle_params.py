@@ -187,7 +187,14 @@ def load_vehicle_params(path: Path) -> VehicleParams:
         raise VehicleParamsError(f"vehicle params file {path}: {e.strerror or e}") from None
     except tomllib.TOMLDecodeError as e:
         raise VehicleParamsError(f"vehicle params file {path}: {e}") from None
-    return params_from_mapping(data)
+    except UnicodeDecodeError as e:
+        raise VehicleParamsError(
+            f"vehicle params file {path}: not UTF-8 text ({e.reason})"
+        ) from None
+    try:
+        return params_from_mapping(data)
+    except VehicleParamsError as e:  # a field's error names the file too
+        raise VehicleParamsError(f"vehicle params file {path}: {e}") from None
 
 
 def params_from_mapping(

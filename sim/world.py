@@ -471,7 +471,10 @@ def _parse(text: str, where: str) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"scenario file {where}: {e}") from None
-    return scenario_from_mapping(data)
+    try:
+        return scenario_from_mapping(data)
+    except ScenarioError as e:  # a field's error names the file too
+        raise ScenarioError(f"scenario file {where}: {e}") from None
 
 
 def shipped_scenario_names() -> tuple[str, ...]:

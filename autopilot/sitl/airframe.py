@@ -78,6 +78,10 @@ def load_vehicle_file(path: Path) -> tuple[VehicleParams, list[tuple[str, float]
         raise VehicleParamsError(f"vehicle params file {path}: {e.strerror or e}") from None
     except tomllib.TOMLDecodeError as e:
         raise VehicleParamsError(f"vehicle params file {path}: {e}") from None
+    except UnicodeDecodeError as e:
+        raise VehicleParamsError(
+            f"vehicle params file {path}: not UTF-8 text ({e.reason})"
+        ) from None
     table = data.pop("params", {})
     if not isinstance(table, dict):
         raise VehicleParamsError("params must be a table")
