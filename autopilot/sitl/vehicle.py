@@ -71,7 +71,7 @@ from autopilot.navigation.mission_manager import (
     MissionOutput,
     ZonesChanged,
 )
-from autopilot.navigation.mission_validation import validate_item
+from autopilot.navigation.mission_validation import command_name, result_name, validate_item
 from autopilot.navigation.zones import Zone
 from autopilot.params.registry import ParamStore, default_store
 from autopilot.payload.payload import (
@@ -544,7 +544,11 @@ class Vehicle:
             for it in items:
                 res = validate_item(it)
                 if res != 0:
-                    raise PlanError(f"{path}: item {it.seq} (command {it.command}) refused: {res}")
+                    kind = ("mission", "fence", "rally")[it.mission_type]
+                    raise PlanError(
+                        f"{path}: {kind} item {it.seq}: {command_name(it.command)} refused"
+                        f" ({result_name(res)})"
+                    )
         self._observe_for_missions()
         manager = self.mission_manager
         for mtype in sorted(plans, key=lambda t: t != MISSION_TYPE_FENCE):  # fence first

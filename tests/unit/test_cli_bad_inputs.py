@@ -47,6 +47,7 @@ def _files(tmp: Path) -> Files:
         "plan_list": put("l.plan", "[1, 2, 3]"),
         "plan_frame": put("f.plan", GOOD_PLAN.replace('"frame": 3', '"frame": "three"')),
         "plan_junk": put("j.plan", b"\x89PNG\r\n\x1a\n\x00\x00"),
+        "plan_cmd": put("c.plan", GOOD_PLAN.replace('"command": 22', '"command": 9999')),
         "a_file": put("afile", "x"),
     }
 
@@ -80,6 +81,8 @@ CASES: list[tuple[str, Callable[[Files], list[str]], list[str]]] = [
      ["--mission", "l.plan", "top level: expected an object"]),
     ("plan non-numeric frame", lambda f: [*RUN, "--mission", str(f["plan_frame"])],
      ["--mission", "f.plan", "mission.items[0].frame"]),
+    ("plan unsupported command", lambda f: [*RUN, "--mission", str(f["plan_cmd"])],
+     ["--mission", "c.plan", "mission item 0: command 9999 refused (UNSUPPORTED)"]),
     ("plan binary junk", lambda f: [*RUN, "--mission", str(f["plan_junk"])],
      ["--mission", "j.plan", "UTF-8"]),
     ("log dir is a file", lambda f: [*RUN, "--log-dir", str(f["a_file"])],

@@ -46,10 +46,11 @@ def _base_doc() -> dict[str, Any]:
         MissionItem(1, 3, 16, 0, 1, 0.0, 1.0, 0.0, math.nan, 450010000, 76010000, 10.0, 0),
     ]
     fence = [
-        MissionItem(i, 0, 5001, 0, 1, 3.0, 0, 0, 0, 450000000 + d, 76000000 + e, 0.0, 1)
-        for i, (d, e) in enumerate([(-5000, -5000), (5000, -5000), (5000, 5000)])
-    ]
-    fence.append(MissionItem(3, 0, 5004, 0, 1, 20.0, 0, 0, 0, 450002000, 76002000, 0.0, 1))
+        MissionItem(i, 0, 5001, 0, 1, 4.0, 0, 0, 0, 450000000 + d, 76000000 + e, 0.0, 1)
+        for i, (d, e) in enumerate([(-50000, -50000), (50000, -50000), (50000, 50000),
+                                    (-50000, 50000)])
+    ]  # fmt: skip
+    fence.append(MissionItem(4, 0, 5004, 0, 1, 20.0, 0, 0, 0, 450040000, 76040000, 0.0, 1))
     rally = [MissionItem(0, 3, 5100, 0, 1, 0, 0, 0, 0, 450003000, 76003000, 30.0, 2)]
     doc = plan_document(tuple(wp), (45.0, 7.6, 250.0), tuple(fence), tuple(rally))
     survey_wp = copy.deepcopy(doc["mission"]["items"][1])
@@ -226,6 +227,37 @@ def test_the_base_plan_loads_whole() -> None:
         plans = load_plan(f)
     finally:
         f.unlink()
-    # 2 simple + 2 survey waypoints; 3 polygon vertices + 1 circle; 1 rally point
-    assert [len(plans[t]) for t in (0, 1, 2)] == [4, 4, 1]
-    assert plans[0][1].x == 450010000 and plans[1][3].param1 == 20.0
+    # 2 simple + 2 survey waypoints; 4 polygon vertices + 1 circle; 1 rally point
+    assert [len(plans[t]) for t in (0, 1, 2)] == [4, 5, 1]
+    assert plans[0][1].x == 450010000 and plans[1][4].param1 == 20.0
+
+
+@pytest.fixture(scope="module")
+def vehicle() -> Any:
+    from autopilot.lib.geodesy import GeoOrigin
+    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+
+    v = Vehicle(VehicleConfig(links=1, home=GeoOrigin(45.0, 7.6, 250.0)))
+    f = _write(json.dumps(BASE).encode())
+    try:
+        v.preload_plan(f)  # the unmutated plan passes every check of the vehicle
+    finally:
+        f.unlink()
+    assert [len(v.missions.get(t)) for t in (0, 1, 2)] == [4, 5, 1]
+    return v
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.sampled_from(PATHS), JSON_VALUES, st.booleans())
+def test_preloading_a_mutated_plan_stores_it_or_raises_plan_error(
+    vehicle: Any, path: tuple[str | int, ...], value: Any, delete: bool
+) -> None:
+    """``--mission``: past the loader, the vehicle's own checks also end in PlanError."""
+    doc = copy.deepcopy(BASE)
+    _mutate(doc, path, value, delete)
+    f = _write(json.dumps(doc).encode())
+    try:
+        with contextlib.suppress(PlanError):
+            vehicle.preload_plan(f)
+    finally:
+        f.unlink()
