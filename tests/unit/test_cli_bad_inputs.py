@@ -164,9 +164,15 @@ def test_log_dir_refused_before_the_vehicle_starts(tmp_path: Path) -> None:
     assert "listening" not in out.stdout.lower() and afile.read_text() == "x"
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
 def test_log_dir_without_permission(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    locked = tmp_path / "locked"
-    locked.mkdir(mode=0o500)
-    assert main(["run", "--log-dir", str(locked / "logs")]) == 2
-    assert "cannot write there: Permission denied" in capsys.readouterr().err
+    """A directory this user may not write (for root, which may write any mode, sysfs)."""
+    if os.geteuid() == 0:
+        target, reason = Path("/sys/hexsitl-logs"), "cannot write there: Operation not permitted"
+    else:
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        target, reason = locked / "logs", "cannot write there: Permission denied"
+    assert main(["run", "--log-dir", str(target)]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"hexsitl: error: --log-dir: {target}: {reason}"
+    ]
