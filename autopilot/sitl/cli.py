@@ -10,9 +10,13 @@ import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from autopilot.lib.config_error import ConfigError
 from autopilot.lib.geodesy import GeoOrigin
+
+if TYPE_CHECKING:
+    from autopilot.sitl.sim_events import SimEvent
 
 __all__ = ["ConfigError", "build_parser", "main"]
 
@@ -73,6 +77,9 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
         " configures the stack for it, else the stack keeps its own airframe parameters",
     )
     p.add_argument("--mission", type=Path, default=None, help="QGC .plan to preload")
+    p.add_argument(
+        "--events", type=Path, default=None, help="TOML of failures/wind/GNSS outages at sim times"
+    )
     p.add_argument("--log-dir", type=Path, default=None, help="write flight.tlog and flight log")
     p.add_argument("--exit-after", type=float, default=None, metavar="S", help="stop after S sim s")
     p.add_argument("--exit-on-land", action="store_true", help="stop once landed and disarmed")
@@ -228,6 +235,19 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return vehicle
 
 
+def _load_events(path: Path | None) -> tuple[SimEvent, ...]:
+    from autopilot.sitl.sim_events import EventError, load_events
+
+    if path is None:
+        return ()
+    if not path.is_file():
+        raise ConfigError(f"--events: no such file {path}")
+    try:
+        return load_events(path)
+    except EventError as exc:
+        raise ConfigError(f"--events: {exc}") from None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from autopilot.sitl.runner import RunOptions, run_blocking
 
@@ -238,6 +258,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--{name.replace('_', '-')}: {val} is not a UDP port")
     if args.exit_after is not None and args.exit_after <= 0:
         raise ConfigError(f"--exit-after: {args.exit_after:g} must be > 0")
+    events = _load_events(args.events)
     vehicle = _build_vehicle(args)
     ports = RunOptions.ports_for_instance(args.instance)
     overrides = {
@@ -257,6 +278,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         gcs_remote_port=ports["gcs_remote_port"],
         gcs_local_port=ports["gcs_local_port"],
         gcs_link=not args.no_gcs_link,
+        events=events,
     )
     run_blocking(vehicle, opts)
     return 0

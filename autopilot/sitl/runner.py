@@ -18,6 +18,7 @@ from pathlib import Path
 from autopilot.lib.clock import US_PER_S
 from autopilot.mavlink.tlog import TlogWriter
 from autopilot.sitl.log_store import DirectoryLogStore
+from autopilot.sitl.sim_events import EventSchedule, SimEvent
 from autopilot.sitl.transport import LinkAddress, UdpLink
 from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
 
@@ -47,6 +48,7 @@ class RunOptions:
     gcs_local_port: int = GCS_LOCAL_BASE
     gcs_link: bool = True
     quiet: bool = False
+    events: tuple[SimEvent, ...] = ()  # applied at their sim times (--events FILE)
 
     @staticmethod
     def ports_for_instance(instance: int) -> dict[str, int]:
@@ -110,6 +112,7 @@ class Runner:
         self._landed_mark: tuple[int, float] | None = None
         self._epoch_unix_us = time.time_ns() // 1000
         self.tlog: TlogWriter | None = None
+        self.events = EventSchedule(options.events, vehicle.config.seed)
         if options.log_dir is not None:
             options.log_dir.mkdir(parents=True, exist_ok=True)
             self.tlog = TlogWriter(options.log_dir / "flight.tlog")
@@ -165,6 +168,8 @@ class Runner:
         o = self.options
         v = self.vehicle
         self._mark_flight()
+        if v.now_us >= self.events.next_us:
+            self.events.apply_due(v)
         if self._stop_reason is not None:
             return self._stop_reason
         if o.exit_after_s is not None and v.now_us >= o.exit_after_s * US_PER_S:

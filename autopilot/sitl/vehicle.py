@@ -424,6 +424,13 @@ class Vehicle:
         while self.clock.now_us < end:
             self.tick()
 
+    def set_wind(self, model: WindModel, varies: bool) -> None:
+        """Replace the world's wind from now on (a scheduled wind change, sim_events.py);
+        ``varies``: it has turbulence or gusts, so the tick samples it."""
+        self.wind_model = model
+        self._wind_varies = varies
+        self.wind_ned_m_s = model.params.mean_ned_m_s
+
     # -------------------------------------------------------------- MAVLink
     def set_frame_sink(self, sink: Callable[[bytes], None] | None) -> None:
         """Route every raw frame in and out of every link to ``sink`` (the .tlog)."""
