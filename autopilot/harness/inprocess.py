@@ -46,7 +46,7 @@ def build_vehicle(spec: VehicleSpec, work_dir: Path) -> Vehicle:
     caller schedules them). Raises ConfigError naming the bad field."""
     from autopilot.sitl.cli import _build_vehicle, build_parser
 
-    words = ["run", *spec.with_(events=()).run_args(work_dir)]
+    words = ["run", *spec.with_(events=()).run_args(work_dir), *spec.extra_args]
     args = build_parser(words).parse_args(words)
     vehicle: Vehicle = _build_vehicle(args)
     return vehicle

@@ -32,7 +32,7 @@ from autopilot.harness.ports import PortReservation, reserve_udp_port
 from autopilot.harness.spec import VehicleSpec
 from autopilot.harness.urls import ConnectionUrls
 
-__all__ = ["READY_RE", "ProcessVehicle", "VehicleError", "start_process"]
+__all__ = ["READY_RE", "ProcessVehicle", "VehicleError", "start_process", "vehicle_argv"]
 
 T = TypeVar("T")
 READY_RE = re.compile(
@@ -287,7 +287,7 @@ def vehicle_argv(
         cmd += ["--gcs-port", str(gcs_port), "--gcs-local-port", "0"]
     if log_dir is not None:
         cmd += ["--log-dir", str(log_dir)]
-    return cmd
+    return cmd + list(spec.extra_args)
 
 
 def start_process(
@@ -301,6 +301,7 @@ def start_process(
     wait: bool = True,
     timeout_s: float = HEALTH_TIMEOUT_S,
     cwd: Path | None = None,
+    vehicle_class: type[ProcessVehicle] = ProcessVehicle,
 ) -> ProcessVehicle:
     """Start ``hexsitl run`` for ``spec`` and (``wait``) return once it is ready.
 
@@ -345,7 +346,7 @@ def start_process(
         if reservation is not None:
             reservation.release()
         raise
-    v = ProcessVehicle(proc, spec, console_path, client_port, logs, mon, reservation)
+    v = vehicle_class(proc, spec, console_path, client_port, logs, mon, reservation)
     if wait:
         try:
             v.wait_ready(timeout_s)

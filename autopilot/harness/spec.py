@@ -74,8 +74,9 @@ class VehicleSpec:
         return None if arg == MAX_SPEED else float(arg)
 
     def run_args(self, work_dir: Path) -> list[str]:
-        """The ``hexsitl run`` flags of this spec (not the ports or the log directory);
-        a params file is written into ``work_dir`` when ``params`` is given."""
+        """The ``hexsitl run`` flags of this spec but the ports, the log directory and
+        ``extra_args`` (which go last, to override); a params file is written into
+        ``work_dir`` when ``params`` is given."""
         args = ["--speedup", _speedup_arg(self.speedup), "--seed", str(self.seed)]
         if self.instance:
             args += ["--instance", str(self.instance)]
@@ -94,7 +95,7 @@ class VehicleSpec:
             path = work_dir / "events.toml"
             write_events(path, self.events)
             args += ["--events", str(path)]
-        return args + list(self.extra_args)
+        return args
 
     def _params_path(self, work_dir: Path) -> Path | None:
         if not self.params:
