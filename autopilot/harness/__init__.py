@@ -15,23 +15,62 @@ The pytest plugin (:mod:`autopilot.harness.pytest_plugin`, entry point ``hexsitl
 this in fixtures. See docs/harness.md.
 """
 
-from autopilot.harness.artifacts import Artifacts
-from autopilot.harness.events_file import failure, gnss_outage, wind, write_events
-from autopilot.harness.fleet import start_fleet
-from autopilot.harness.inprocess import InProcessVehicle, build_vehicle, start_in_process
-from autopilot.harness.monitor import READY_SENSOR_BITS, Health, TelemetryMonitor
-from autopilot.harness.ports import PortReservation, claim_udp_port, reserve_udp_port
-from autopilot.harness.process import READY_RE, ProcessVehicle, VehicleError, start_process
-from autopilot.harness.spec import MAX_SPEED, VehicleSpec
-from autopilot.harness.urls import ConnectionUrls
-from autopilot.sitl.sim_events import (
-    EventError,
-    FailureEvent,
-    GnssOutageEvent,
-    SimEvent,
-    WindEvent,
-    load_events,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from autopilot.harness.artifacts import Artifacts
+    from autopilot.harness.events_file import failure, gnss_outage, wind, write_events
+    from autopilot.harness.fleet import start_fleet
+    from autopilot.harness.inprocess import InProcessVehicle, build_vehicle, start_in_process
+    from autopilot.harness.monitor import READY_SENSOR_BITS, Health, TelemetryMonitor
+    from autopilot.harness.ports import PortReservation, claim_udp_port, reserve_udp_port
+    from autopilot.harness.process import READY_RE, ProcessVehicle, VehicleError, start_process
+    from autopilot.harness.spec import MAX_SPEED, VehicleSpec
+    from autopilot.harness.urls import ConnectionUrls
+    from autopilot.sitl.sim_events import (
+        EventError,
+        FailureEvent,
+        GnssOutageEvent,
+        SimEvent,
+        WindEvent,
+        load_events,
+    )
+
+# name -> module: imported on first use, so that loading the pytest plugin (in every
+# pytest run of an install) does not import the vehicle
+_WHERE: dict[str, str] = {
+    "Artifacts": "autopilot.harness.artifacts",
+    "ConnectionUrls": "autopilot.harness.urls",
+    "Health": "autopilot.harness.monitor",
+    "InProcessVehicle": "autopilot.harness.inprocess",
+    "MAX_SPEED": "autopilot.harness.spec",
+    "PortReservation": "autopilot.harness.ports",
+    "ProcessVehicle": "autopilot.harness.process",
+    "READY_RE": "autopilot.harness.process",
+    "READY_SENSOR_BITS": "autopilot.harness.monitor",
+    "TelemetryMonitor": "autopilot.harness.monitor",
+    "VehicleError": "autopilot.harness.process",
+    "VehicleSpec": "autopilot.harness.spec",
+    "build_vehicle": "autopilot.harness.inprocess",
+    "claim_udp_port": "autopilot.harness.ports",
+    "failure": "autopilot.harness.events_file",
+    "gnss_outage": "autopilot.harness.events_file",
+    "reserve_udp_port": "autopilot.harness.ports",
+    "start_fleet": "autopilot.harness.fleet",
+    "start_in_process": "autopilot.harness.inprocess",
+    "start_process": "autopilot.harness.process",
+    "wind": "autopilot.harness.events_file",
+    "EventError": "autopilot.sitl.sim_events",
+    "FailureEvent": "autopilot.sitl.sim_events",
+    "GnssOutageEvent": "autopilot.sitl.sim_events",
+    "SimEvent": "autopilot.sitl.sim_events",
+    "WindEvent": "autopilot.sitl.sim_events",
+    "load_events": "autopilot.sitl.sim_events",
+    "write_events": "autopilot.harness.events_file",
+}
 
 __all__ = [
     "MAX_SPEED",
@@ -63,3 +102,15 @@ __all__ = [
     "wind",
     "write_events",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_WHERE[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

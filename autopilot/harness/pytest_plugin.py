@@ -13,22 +13,23 @@ of the tlog, the flight log, the report and the console, also as ``user_properti
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Generator, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pytest
 
-from autopilot.harness.fleet import start_fleet
-from autopilot.harness.inprocess import InProcessVehicle, start_in_process
-from autopilot.harness.process import ProcessVehicle, start_process
 from autopilot.harness.spec import VehicleSpec
+
+if TYPE_CHECKING:  # loaded in every pytest run of an install: the vehicle only on use
+    from autopilot.harness.inprocess import InProcessVehicle
+    from autopilot.harness.process import ProcessVehicle
 
 __all__ = ["hexsitl_fleet", "hexsitl_sim", "hexsitl_spec", "hexsitl_vehicle"]
 
-Started = ProcessVehicle | InProcessVehicle
-_STARTED = pytest.StashKey[list[Started]]()
-_SPEC_FIELDS = frozenset(VehicleSpec.__dataclass_fields__)
+_STARTED = pytest.StashKey[list[Any]]()
+_SPEC_FIELDS = frozenset(f.name for f in dataclasses.fields(VehicleSpec))
 _MARK_ONLY = frozenset({"vehicles", "serve"})
 DEFAULT_FLEET_SIZE = 2
 
@@ -81,7 +82,7 @@ def spec_for(node: pytest.Item, config: pytest.Config) -> VehicleSpec:
     return VehicleSpec(**kw)
 
 
-def _register(node: pytest.Item, v: Started) -> None:
+def _register(node: pytest.Item, v: ProcessVehicle | InProcessVehicle) -> None:
     node.stash.setdefault(_STARTED, []).append(v)
 
 
@@ -109,6 +110,8 @@ def hexsitl_vehicle(
 ) -> Iterator[ProcessVehicle]:
     """One ready ``hexsitl run`` process (connect with ``hexsitl_vehicle.urls``); stopped
     at teardown, and it must have exited cleanly (code 0)."""
+    from autopilot.harness.process import start_process
+
     v = start_process(hexsitl_spec, tmp_path / "hexsitl")
     _register(request.node, v)
     yield v
@@ -120,6 +123,8 @@ def hexsitl_fleet(
     request: pytest.FixtureRequest, hexsitl_spec: VehicleSpec, tmp_path: Path
 ) -> Iterator[list[ProcessVehicle]]:
     """``@pytest.mark.hexsitl(vehicles=N)`` ready vehicles (default 2), sysids 1..N."""
+    from autopilot.harness.fleet import start_fleet
+
     n = int(_mark_kwargs(request.node).get("vehicles", DEFAULT_FLEET_SIZE))
     fleet = start_fleet(hexsitl_spec, n, tmp_path / "hexsitl")
     for v in fleet:
@@ -134,6 +139,8 @@ def hexsitl_sim(
 ) -> Iterator[InProcessVehicle]:
     """A ready in-process vehicle: stepped by the test (``step``, ``run_for``,
     ``sim_sleep``), or served over UDP with ``@pytest.mark.hexsitl(serve=True)``."""
+    from autopilot.harness.inprocess import start_in_process
+
     serve = bool(_mark_kwargs(request.node).get("serve", False))
     v = start_in_process(hexsitl_spec, tmp_path / "hexsitl", serve=serve)
     _register(request.node, v)
@@ -141,7 +148,9 @@ def hexsitl_sim(
     v.stop()
 
 
-def _artifact_lines(vehicles: list[Started], draw: bool) -> list[tuple[str, str]]:
+def _artifact_lines(
+    vehicles: list[ProcessVehicle | InProcessVehicle], draw: bool
+) -> list[tuple[str, str]]:
     out: list[tuple[str, str]] = []
     for i, v in enumerate(vehicles):
         v.stop()  # logs are complete only once the vehicle stopped
@@ -172,8 +181,10 @@ def pytest_runtest_makereport(
             width = max(len(k) for k, _ in lines)
             text = "\n".join(f"{k:<{width}}  {p}" for k, p in lines)
             report.sections.append(("hexsitl artifacts", text))
-            report.user_properties.extend((f"hexsitl {k}", p) for k, p in lines)
+            props = [(f"hexsitl {k}", p) for k, p in lines]
+            report.user_properties.extend(props)
+            item.user_properties.extend(props)  # junitxml writes the teardown report's
         for v in vehicles:
-            if isinstance(v, ProcessVehicle):
+            if hasattr(v, "console"):  # a process (in-process vehicles have no console)
                 report.sections.append((f"hexsitl console pid {v.pid}", v.console()))
     return report

@@ -9,8 +9,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from autopilot.sitl.sim_events import SimEvent
+if TYPE_CHECKING:  # the plugin imports this module in every pytest run: keep it light
+    from autopilot.sitl.sim_events import SimEvent
 
 __all__ = ["MAX_SPEED", "Speedup", "VehicleSpec"]
 

@@ -179,3 +179,21 @@ def test_sim_sleep_steps_sim_time_and_same_seed_same_flight(tmp_path: Path) -> N
     a, b = fly(tmp_path / "a"), fly(tmp_path / "b")
     assert a.shape[0] > 100 and np.array_equal(a, b, equal_nan=True)
     assert not math.isnan(float(a[-1, 0]))
+
+
+def test_every_public_name_resolves_and_the_plugin_loads_light() -> None:
+    import subprocess
+    import sys
+
+    import autopilot.harness as h
+
+    assert sorted(h.__all__) == sorted(set(h.__all__))
+    for name in h.__all__:
+        assert getattr(h, name) is not None, name
+    # loading the plugin (every pytest run of an install) must not import the vehicle
+    code = (
+        "import sys, autopilot.harness.pytest_plugin; "
+        "print('autopilot.sitl.vehicle' in sys.modules, 'numpy' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
