@@ -7,7 +7,7 @@ the kernel makes those unique. For the client port the design is:
 
 - the range is below Linux's ephemeral range (``ip_local_port_range``, 32768-60999 by
   default), so no socket bound to port 0 anywhere on the machine is ever given one of ours;
-- a port is *reserved* by holding an exclusive ``flock`` on ``<tmp>/hexsitl-ports/<port>``:
+- a port is *reserved* by holding an exclusive ``flock`` on ``<tmp>/hexsitl-ports-<uid>/<port>``:
   every harness user on the machine (other xdist workers, other pytest sessions) skips a
   locked port, and the kernel drops the lock when the holder dies, so nothing goes stale;
 - a bind probe skips ports some other program already holds;
@@ -51,8 +51,10 @@ def _worker_index() -> int:
 
 
 def _lock_dir() -> Path:
-    d = Path(tempfile.gettempdir()) / "hexsitl-ports"
-    d.mkdir(mode=0o777, exist_ok=True)
+    """Per user: a directory another user created could not take our lock files (other
+    users' vehicles are still skipped by the bind probe)."""
+    d = Path(tempfile.gettempdir()) / f"hexsitl-ports-{os.getuid()}"
+    d.mkdir(mode=0o700, exist_ok=True)
     return d
 
 

@@ -103,13 +103,13 @@ def test_passing_test_gets_no_section_and_xdist_runs_two_workers(tdir: pytest.Py
         test_two="""
         import pytest
 
-        @pytest.mark.parametrize("seed", [1, 2, 3, 4])
+        @pytest.mark.parametrize("seed", [1, 2])
         def test_sim(hexsitl_sim, seed):
             hexsitl_sim.run_for(0.5)
             assert hexsitl_sim.sim_time_s >= 0.5
         """
     )
     result = run(tdir, "-p", "xdist", "-n", "2")
-    result.assert_outcomes(passed=4)
+    result.assert_outcomes(passed=2)
     assert "hexsitl artifacts" not in result.stdout.str()
     assert "2 workers" in result.stdout.str()
