@@ -11,7 +11,6 @@ from autopilot.harness import VehicleError, VehicleSpec, start_fleet, start_proc
 from autopilot.harness import ports as ports_mod
 
 pytestmark = pytest.mark.integration
-pytest_plugins = ["pytester"]
 
 
 @pytest.mark.timeout(60)
@@ -64,25 +63,3 @@ def test_served_in_process_vehicle_talks_udp_and_applies_events(tmp_path: Path) 
         link.close()
         served.stop()
     assert served.artifacts is not None and served.artifacts.tlog.stat().st_size > 0
-
-
-@pytest.mark.timeout(120)
-def test_fleet_fixture_starts_the_marked_number_of_vehicles(
-    pytester: pytest.Pytester, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    from tests.harness_plugin_args import env_with_repo, plugin_args
-
-    for k, v in env_with_repo().items():
-        monkeypatch.setenv(k, v)
-    pytester.makepyfile(
-        test_fleet="""
-        import pytest
-
-        @pytest.mark.hexsitl(vehicles=3, speedup="max")
-        def test_three(hexsitl_fleet):
-            assert [v.sysid for v in hexsitl_fleet] == [1, 2, 3]
-            assert all(v.health().ready for v in hexsitl_fleet)
-        """
-    )
-    result = pytester.runpytest_subprocess(*plugin_args(), "-p", "no:cacheprovider", timeout=100)
-    result.assert_outcomes(passed=1)

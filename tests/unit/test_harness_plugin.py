@@ -1,7 +1,8 @@
 """The hexsitl pytest plugin, run by pytester in fresh test directories (subprocesses).
 
-The vehicles here are in-process (``hexsitl_sim``) to keep this fast; the process fixture
-is exercised by the docs' example tests (tests/integration/test_harness_examples.py).
+The vehicles here are in-process (``hexsitl_sim``) to keep this fast, but for one fleet of
+two processes; the one-vehicle process fixture is exercised by the docs' example tests
+(tests/integration/test_harness_examples.py).
 """
 
 from __future__ import annotations
@@ -98,7 +99,7 @@ def test_failing_test_report_carries_the_log_and_report_paths(tdir: pytest.Pytes
     assert 'name="hexsitl vehicle0 tlog"' in xml
 
 
-def test_passing_test_gets_no_section_and_xdist_runs_two_workers(tdir: pytest.Pytester) -> None:
+def test_passing_tests_get_no_section_xdist_and_the_fleet_fixture(tdir: pytest.Pytester) -> None:
     tdir.makepyfile(
         test_two="""
         import pytest
@@ -107,9 +108,14 @@ def test_passing_test_gets_no_section_and_xdist_runs_two_workers(tdir: pytest.Py
         def test_sim(hexsitl_sim, seed):
             hexsitl_sim.run_for(0.5)
             assert hexsitl_sim.sim_time_s >= 0.5
+
+        @pytest.mark.hexsitl(vehicles=2, speedup="max")
+        def test_fleet(hexsitl_fleet):  # N separate processes, instances 0..N-1
+            assert [v.sysid for v in hexsitl_fleet] == [1, 2]
+            assert all(v.health().ready for v in hexsitl_fleet)
         """
     )
     result = run(tdir, "-p", "xdist", "-n", "2")
-    result.assert_outcomes(passed=2)
+    result.assert_outcomes(passed=3)
     assert "hexsitl artifacts" not in result.stdout.str()
     assert "2 workers" in result.stdout.str()
