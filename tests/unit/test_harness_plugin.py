@@ -7,6 +7,7 @@ two processes; the one-vehicle process fixture is exercised by the docs' example
 
 from __future__ import annotations
 
+import os
 import tomllib
 from pathlib import Path
 
@@ -33,8 +34,23 @@ def test_entry_point_is_declared() -> None:
     assert meta["project"]["entry-points"]["pytest11"] == {"hexsitl": PLUGIN_MODULE}
 
 
-def test_fixtures_visible_in_an_empty_directory(tdir: pytest.Pytester) -> None:
-    result = run(tdir, "--fixtures")
+def test_fixtures_visible_in_an_empty_directory(
+    tdir: pytest.Pytester, monkeypatch: pytest.MonkeyPatch, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """Through the entry point, no ``-p``: pyproject's pytest11 table is written as an
+    installed distribution's entry_points.txt on PYTHONPATH (what ``pip install`` does),
+    unless this checkout is installed already."""
+    meta = tomllib.loads((REPO / "pyproject.toml").read_text())
+    site = tmp_path_factory.mktemp("site")
+    dist = site / "hexsitl_entry_point_check-0.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: hexsitl-entry-point-check\n")
+    (dist / "entry_points.txt").write_text(
+        "[pytest11]\n"
+        + "".join(f"{k} = {v}\n" for k, v in meta["project"]["entry-points"]["pytest11"].items())
+    )
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(site), os.environ["PYTHONPATH"]]))
+    result = tdir.runpytest_subprocess("-p", "no:cacheprovider", "--fixtures", timeout=120)
     out = result.stdout.str()
     for name in ("hexsitl_vehicle", "hexsitl_fleet", "hexsitl_sim", "hexsitl_spec"):
         assert name in out
