@@ -19,6 +19,7 @@ from pathlib import Path
 from autopilot.lib.clock import US_PER_S
 from autopilot.mavlink.tlog import TlogWriter
 from autopilot.sitl.log_store import DirectoryLogStore
+from autopilot.sitl.sim_events import EventSchedule, SimEvent
 from autopilot.sitl.transport import LinkAddress, PortInUseError, UdpLink
 from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
 
@@ -50,6 +51,7 @@ class RunOptions:
     gcs_link: bool = True
     quiet: bool = False
     instance: int = 0  # named in the error when a port is taken
+    events: tuple[SimEvent, ...] = ()  # applied at their sim times (--events FILE)
 
     @staticmethod
     def ports_for_instance(instance: int) -> dict[str, int]:
@@ -114,6 +116,7 @@ class Runner:
         self._epoch_unix_us = time.time_ns() // 1000
         vehicle.signing.set_unix_offset_us(self._epoch_unix_us - _wall_us())  # signing clock
         self.tlog: TlogWriter | None = None
+        self.events = EventSchedule(options.events, vehicle.config.seed)
         if options.log_dir is not None:
             options.log_dir.mkdir(parents=True, exist_ok=True)
             self.tlog = TlogWriter(options.log_dir / "flight.tlog")
@@ -191,6 +194,8 @@ class Runner:
         o = self.options
         v = self.vehicle
         self._mark_flight()
+        if v.now_us >= self.events.next_us:
+            self.events.apply_due(v)
         if self._stop_reason is not None:
             return self._stop_reason
         if o.exit_after_s is not None and v.now_us >= o.exit_after_s * US_PER_S:
