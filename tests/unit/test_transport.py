@@ -12,6 +12,7 @@ import asyncio
 import errno
 import socket
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any, cast
 
 import pytest
@@ -108,6 +109,7 @@ class FakeVehicle:
     now_us: int = 0
     signing: MessageSigning = field(default_factory=lambda: MessageSigning(make_params()))
     ulog: None = None
+    config: Any = field(default_factory=lambda: SimpleNamespace(seed=1))
 
     @property
     def links(self) -> list[LinkEndpoint]:
