@@ -59,6 +59,14 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speedup", default="1", help="1 (real time), N, or max (lockstep)")
     p.add_argument("--instance", type=int, default=0, help="instance i: sysid 1+i, ports +i")
     p.add_argument(
+        "--vehicles",
+        type=int,
+        default=1,
+        metavar="N",
+        help="fly N vehicles in one world (instances i..i+N-1, spawned 3 m apart northward, "
+        "logs in LOG_DIR/vehicle1..N)",
+    )
+    p.add_argument(
         "--seed",
         type=int,
         default=0,
@@ -167,9 +175,34 @@ def _register(
 
 
 def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from autopilot.sitl.vehicle import Vehicle
+
+    cfg, store = _vehicle_config(args)
+    vehicle = Vehicle(cfg, store)
+    _preload(args, vehicle)
+    return vehicle
+
+
+def _build_fleet(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """``--vehicles N``: N vehicles over one world, each with its own parameter store."""
+    from autopilot.sitl.fleet import MAX_VEHICLES, Fleet
+
+    if not 1 <= args.vehicles <= MAX_VEHICLES:
+        raise ConfigError(f"--vehicles: {args.vehicles} out of range 1..{MAX_VEHICLES}")
+    if args.instance + args.vehicles - 1 > 200:
+        raise ConfigError(f"--vehicles: instances {args.instance}..+{args.vehicles} pass 200")
+    cfg, store = _vehicle_config(args)
+    stores = [store] + [_vehicle_config(args)[1] for _ in range(args.vehicles - 1)]
+    fleet = Fleet.build(cfg, stores)
+    for vehicle in fleet.vehicles:
+        _preload(args, vehicle)
+    return fleet
+
+
+def _vehicle_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from autopilot.params.registry import ParamError, default_store
     from autopilot.sitl.airframe import load_vehicle_file
-    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+    from autopilot.sitl.vehicle import VehicleConfig
     from sim.vehicle_params import DEFAULT_VEHICLE
     from sim.world import ScenarioError, default_scenario, load_scenario, resolve_scenario
 
@@ -215,7 +248,10 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         scenario=scenario,
         scenario_path=scenario_path,
     )
-    vehicle = Vehicle(cfg, store)
+    return cfg, store
+
+
+def _preload(args: argparse.Namespace, vehicle) -> None:  # type: ignore[no-untyped-def]
     if args.mission is not None:
         from autopilot.sitl.qgc_plan import PlanError
 
@@ -225,7 +261,6 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
             vehicle.preload_plan(args.mission)
         except PlanError as exc:
             raise ConfigError(f"--mission: {exc}") from None
-    return vehicle
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -238,7 +273,6 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--{name.replace('_', '-')}: {val} is not a UDP port")
     if args.exit_after is not None and args.exit_after <= 0:
         raise ConfigError(f"--exit-after: {args.exit_after:g} must be > 0")
-    vehicle = _build_vehicle(args)
     ports = RunOptions.ports_for_instance(args.instance)
     overrides = {
         "api_remote_port": args.api_port,
@@ -258,7 +292,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         gcs_local_port=ports["gcs_local_port"],
         gcs_link=not args.no_gcs_link,
     )
-    run_blocking(vehicle, opts)
+    if args.vehicles != 1:
+        from autopilot.sitl.fleet import run_fleet_blocking
+
+        run_fleet_blocking(_build_fleet(args), opts)
+    else:
+        run_blocking(_build_vehicle(args), opts)
     return 0
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -107,7 +108,7 @@ from sim.wind import WindModel, scenario_wind_params
 from sim.world import World
 
 if TYPE_CHECKING:
-    pass
+    from autopilot.sitl.shared_world import SharedWorld
 
 MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_CMD_COMPONENT_ARM_DISARM = 400
@@ -127,7 +128,10 @@ class Vehicle:
         config: VehicleConfig,
         params: ParamStore | None = None,
         frame_sink: Callable[[bytes], None] | None = None,
+        world: SharedWorld | None = None,
     ) -> None:
+        """``world``: the fire and wind a fleet shares (autopilot/sitl/shared_world.py); the
+        fleet then steps the wind once per tick and writes :attr:`wind_ned_m_s`."""
         self.config = config
         self.params = params if params is not None else default_store()
         self.params.set("MAV_SYS_ID", config.sysid)
@@ -143,16 +147,26 @@ class Vehicle:
         """The plant's contact with the world's obstacles (roofs are ground, walls stop)."""
         self.gnss_receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
         self.plant: PlantState = initial_state(config.vehicle)
+        if config.spawn_ned_m != (0.0, 0.0):  # a fleet's vehicle, standing apart
+            sn, se = config.spawn_ned_m
+            self.plant = replace(
+                self.plant, pos_ned_m=(sn, se, -self.world.terrain_height_m(sn, se))
+            )
         self.duty: tuple[float, ...] = NO_DUTY
         self.failed_motor_mask = 0
-        sw = scenario.wind
-        wind_rng = np.random.default_rng(wind_seed)
-        wp = scenario_wind_params(
-            sw.speed_m_s, sw.from_deg, sw.w20_m_s, sw.gust_m_s, sw.gust_interval_s, wind_rng
-        )
-        self.wind_model = WindModel(wp, wind_rng)
-        self._wind_varies = wp.turbulence_w20_m_s > 0.0 or bool(wp.gusts)
-        self.wind_ned_m_s = wp.mean_ned_m_s
+        if world is None:
+            sw = scenario.wind
+            wind_rng = np.random.default_rng(wind_seed)
+            wp = scenario_wind_params(
+                sw.speed_m_s, sw.from_deg, sw.w20_m_s, sw.gust_m_s, sw.gust_interval_s, wind_rng
+            )
+            self.wind_model = WindModel(wp, wind_rng)
+            self._wind_varies = wp.turbulence_w20_m_s > 0.0 or bool(wp.gusts)
+            self.wind_ned_m_s = wp.mean_ned_m_s
+        else:  # the fleet samples the one wind before each tick
+            self.wind_model = world.wind
+            self._wind_varies = False
+            self.wind_ned_m_s = world.wind_ned_m_s
         """The air's velocity at the vehicle (truth, fed to the plant's drag)."""
         self.nav = NavEstimator(
             Ekf(EkfParams.from_params(self.params.get), config.home, self.plant.pos_ned_m)
@@ -196,7 +210,7 @@ class Vehicle:
         """Upload checks, fence check and reroute: link -> manager -> commander."""
         self.geofence.set_zones(self.mission_manager.zones)
         self.payload_sim = PayloadSim(
-            fire_model(scenario, fire_seed),
+            fire_model(scenario, fire_seed) if world is None else world.fire,
             np.random.default_rng(camera_seed),
             self.world.terrain_height_m,
         )

@@ -77,6 +77,13 @@ class VehicleConfig:
     written to the log's run.json so that the flight report draws the same map."""
     battery_monitor: BatteryMonitorParams = field(default_factory=BatteryMonitorParams)
     esc_telemetry: EscTelemetryParams = field(default_factory=EscTelemetryParams)
+    spawn_ned_m: tuple[float, float] = (0.0, 0.0)
+    """Where the plant starts, metres north and east of ``home`` (the world's origin): a
+    fleet's vehicles stand apart in one world (autopilot/sitl/fleet.py). Home as the stack
+    knows it is where it arms, as in PX4."""
+    fleet_index: int = 0
+    """Which vehicle of a fleet: vehicle k > 0 draws its own streams (sensor noise...) from
+    SeedSequence([seed, scenario seed, k]); vehicle 0 flies exactly as a lone vehicle."""
 
     @property
     def run_scenario(self) -> Scenario:
@@ -88,6 +95,8 @@ class VehicleConfig:
     def seed_sequence(self) -> np.random.SeedSequence:
         """Every generator of the run spawns from SeedSequence([seed, scenario seed]):
         the same pair gives the same flight, changing either changes every process."""
+        if self.fleet_index > 0:
+            return np.random.SeedSequence([self.seed, self.scenario.seed, self.fleet_index])
         return np.random.SeedSequence([self.seed, self.scenario.seed])
 
     @property
