@@ -117,7 +117,7 @@ def test_the_wind_is_sampled_once_per_tick_and_felt_by_every_vehicle() -> None:
 
         def sample(self, *args: object) -> tuple[float, float, float]:
             self.calls += 1
-            return self.inner.sample(*args)  # type: ignore[attr-defined,no-any-return]
+            return self.inner.sample(*args)  # type: ignore[attr-defined]
 
     counter = Counting(world.wind)
     world.wind = counter  # type: ignore[assignment]
