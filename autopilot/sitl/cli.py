@@ -155,6 +155,12 @@ BENCH_TOOLS: tuple[tuple[str, str, str], ...] = (
         "thesis",
         "fly the thesis's chapter-4 trajectories and score them beside its figures",
     ),
+    (
+        "autopilot.tools.bench_fleet",
+        "fleet",
+        "real-time factor of 10 vehicles with a pymavlink client each; time to full coverage"
+        " of the 0.5 km^2 survey with 1, 2 and 4 vehicles",
+    ),
 )
 """``hexsitl bench NAME`` benchmarks in their own modules, same contract as TOOLS."""
 
