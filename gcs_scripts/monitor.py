@@ -1,4 +1,4 @@
-"""A live terminal view of one vehicle's telemetry with MAVSDK (native binding 4.x).
+"""A live terminal view of one vehicle's telemetry, or of a fleet's, with MAVSDK (4.x).
 
 Refreshes about twice a second: position, velocity, attitude, battery, GPS, flight mode,
 armed / in-air state, mission progress, the last status text and a detections panel: the
@@ -6,6 +6,11 @@ fire tracks heard from STATUSTEXT "Fire N at ..." and, when the vehicle has a ca
 component, its CAMERA_IMAGE_CAPTURED fire reports (gcs_scripts/fire_reports.py).
 ``--once`` prints one snapshot and exits (scripts and tests), ``--duration S`` stops after
 S seconds.
+
+Several vehicles (``hexsitl run --vehicles N``): give one connection per vehicle
+(``--urls udpin://0.0.0.0:14540,udpin://0.0.0.0:14541``), or one connection that hears
+them all (their GCS links all send to 14550: ``--url udpin://0.0.0.0:14550 --vehicles
+N``); the view is then one row per sysid.
 
     python -m gcs_scripts.monitor --url udpin://0.0.0.0:14540
 """
@@ -44,6 +49,7 @@ except ImportError:  # run as a file from a checkout: python gcs_scripts/monitor
 DEFAULT_URL = "udpin://0.0.0.0:14540"
 REFRESH_S = 0.5
 FIRST_DATA_WAIT_S = 3.0  # --once: how long to wait for every stream to arrive once
+DISCOVERY_POLL_S = 0.1
 CLEAR_SCREEN = "\x1b[H\x1b[2J"
 NAN = math.nan
 
@@ -121,6 +127,28 @@ def format_snapshot(s: Snapshot) -> str:
             *format_panel(list(s.fires), s.photos, s.lat_deg, s.lon_deg, s.vehicle_time_s),
         ]
     )
+
+
+def format_rows(snaps: Sequence[Snapshot]) -> str:
+    """A fleet: one row per vehicle, by sysid (pure, so it can be tested without one)."""
+    lines = [
+        "sysid  mode              state              rel alt m    lat deg       lon deg"
+        "      gnd m/s  batt %  gps         mission  fires  status"
+    ]
+    for s in sorted(snaps, key=lambda s: s.sysid):
+        if s.mission_total > 0:
+            mission = f"{max(s.mission_current, 0)}/{s.mission_total}"
+        else:
+            mission = f"{s.mission_current}/?" if s.mission_current >= 0 else "none"
+        state = f"{'ARMED' if s.armed else 'disarmed'} {'in air' if s.in_air else 'ground'}"
+        lines.append(
+            f"{s.sysid:5d}  {s.flight_mode:<16}  {state:<17}  {_f(s.rel_alt_m, '9.1f'):>9}  "
+            f"{_f(s.lat_deg, '.7f'):>11}  {_f(s.lon_deg, '.7f'):>12}  "
+            f"{_f(math.hypot(s.vn_m_s, s.ve_m_s), '7.2f'):>7}  "
+            f"{_f(s.battery_pct, '6.0f'):>6}  {s.gps_fix + ' ' + str(s.gps_sats):<10}  "
+            f"{mission:>7}  {len(s.fires):5d}  {s.status_text or '-'}"
+        )
+    return "\n".join(lines)
 
 
 class Watcher:
@@ -227,6 +255,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="monitor", description="Live telemetry view (MAVSDK).")
     p.add_argument("--url", default=DEFAULT_URL, help=f"MAVSDK connection URL ({DEFAULT_URL})")
     p.add_argument(
+        "--urls",
+        default=None,
+        metavar="URL,URL,...",
+        help="several connections (one per vehicle of a fleet); --url is then ignored",
+    )
+    p.add_argument(
+        "--vehicles",
+        type=int,
+        default=None,
+        metavar="N",
+        help="wait (up to --timeout) for N vehicles (default: one per connection); more "
+        "than one: one row per sysid",
+    )
+    p.add_argument(
         "--timeout",
         type=float,
         default=30.0,
@@ -255,22 +297,39 @@ async def monitor(
     clear: bool,
     out: Callable[[str], None],
     download_mission: bool = True,
+    urls: Sequence[str] = (),
+    vehicles: int | None = None,
 ) -> int:
-    """Watch the first autopilot on ``url``; 0 when done, 1 when no vehicle answered."""
+    """Watch the first autopilot on ``url`` (or every vehicle on ``urls``: one row each);
+    0 when done, 1 when no vehicle (or fewer than ``vehicles``) answered."""
+    conns = list(urls) or [url]
+    expect = vehicles if vehicles is not None else len(conns)
     m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     try:
-        try:
-            await m.add_any_connection(url)
-        except MavsdkConnectionError as exc:
-            print(f"monitor: error: cannot open {url}: {exc}", file=sys.stderr)
-            return 1
+        for u in conns:
+            try:
+                await m.add_any_connection(u)
+            except MavsdkConnectionError as exc:
+                print(f"monitor: error: cannot open {u}: {exc}", file=sys.stderr)
+                return 1
+        where = ", ".join(conns)
         drone = await m.first_autopilot(timeout_s=timeout_s)
         if drone is None:
             print(
-                f"monitor: error: no vehicle answered on {url} within {timeout_s:g} s",
+                f"monitor: error: no vehicle answered on {where} within {timeout_s:g} s",
                 file=sys.stderr,
             )
             return 1
+        if expect > 1:
+            drones = await _autopilots(m, expect, timeout_s)
+            if len(drones) < expect:
+                print(
+                    f"monitor: error: {len(drones)} of {expect} vehicles answered on {where} "
+                    f"within {timeout_s:g} s",
+                    file=sys.stderr,
+                )
+                return 1
+            return await _monitor_fleet(drones, once, duration_s, clear, out, download_mission)
         watcher = Watcher(drone, await drone.get_system_id())
         watcher.start(download_mission)
         try:
@@ -295,10 +354,60 @@ async def monitor(
         m.destroy()
 
 
+async def _autopilots(m: Any, expect: int, timeout_s: float) -> list[tuple[int, Any]]:
+    """(sysid, system) of every autopilot heard, once ``expect`` are or at the timeout."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        found = []
+        for system in await m.get_systems():
+            if await system.has_autopilot():
+                found.append((await system.get_system_id(), system))
+        if len(found) >= expect or time.monotonic() >= deadline:
+            return sorted(found, key=lambda f: int(f[0]))
+        await asyncio.sleep(DISCOVERY_POLL_S)
+
+
+async def _monitor_fleet(
+    drones: list[tuple[int, Any]],
+    once: bool,
+    duration_s: float | None,
+    clear: bool,
+    out: Callable[[str], None],
+    download_mission: bool,
+) -> int:
+    """One row per vehicle, refreshed as the single view is."""
+    watchers = [Watcher(drone, sysid) for sysid, drone in drones]
+    for w in watchers:
+        w.start(download_mission)
+    try:
+        if once:
+            deadline = time.monotonic() + FIRST_DATA_WAIT_S
+            await asyncio.gather(*(w.settle(FIRST_DATA_WAIT_S) for w in watchers))
+            snaps = [await w.snapshot() for w in watchers]
+            while not all(s.complete for s in snaps) and time.monotonic() < deadline:
+                await asyncio.sleep(0.1)
+                snaps = [await w.snapshot() for w in watchers]
+            out(format_rows(snaps))
+            return 0
+        end = None if duration_s is None else time.monotonic() + duration_s
+        while end is None or time.monotonic() < end:
+            text = format_rows([await w.snapshot() for w in watchers])
+            out(CLEAR_SCREEN + text if clear else text + "\n")
+            await asyncio.sleep(REFRESH_S)
+        return 0
+    finally:
+        for w in watchers:
+            await w.close()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ns = build_parser().parse_args(argv)
     if ns.timeout <= 0 or (ns.duration is not None and ns.duration <= 0):
         print("monitor: error: --timeout and --duration must be > 0", file=sys.stderr)
+        return 2
+    urls = [u.strip() for u in ns.urls.split(",") if u.strip()] if ns.urls else []
+    if ns.vehicles is not None and not 1 <= ns.vehicles <= 64:
+        print(f"monitor: error: --vehicles: {ns.vehicles} out of range 1..64", file=sys.stderr)
         return 2
     clear = sys.stdout.isatty() and not ns.no_clear
 
@@ -309,7 +418,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         quiet_mavsdk_log()
     try:
         return asyncio.run(
-            monitor(ns.url, ns.timeout, ns.once, ns.duration, clear, out, not ns.no_download)
+            monitor(
+                ns.url,
+                ns.timeout,
+                ns.once,
+                ns.duration,
+                clear,
+                out,
+                not ns.no_download,
+                urls,
+                ns.vehicles,
+            )
         )
     except KeyboardInterrupt:
         return 0
