@@ -63,7 +63,7 @@ def test_two_vehicles_fly_their_own_strips_at_once(tmp_path: Path) -> None:
         assert high.any()
         e = col["e_m"][high]
         flew[k] = (float(e.min()), float(e.max()), float(col["time_s"][high].min()))
-    assert -20.0 <= flew[1][0] and flew[1][1] <= 1.0, flew
-    assert -1.0 <= flew[2][0] and flew[2][1] <= 20.0, flew
+    assert flew[1][0] >= -20.0 and flew[1][1] <= 1.0, flew
+    assert flew[2][0] >= -1.0 and flew[2][1] <= 20.0, flew
     assert abs(flew[1][2] - flew[2][2]) < 20.0, flew  # at once: over their strips together
     print(f"cooperative survey: {wall_s:.1f} s wall, strips flown {flew}")

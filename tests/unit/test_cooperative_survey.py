@@ -6,6 +6,7 @@ The flight against a real fleet is tests/integration/test_cooperative_survey.py.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -39,7 +40,7 @@ def test_strips_of_a_triangle_cover_it_exactly() -> None:
     tri = [(0.0, 0.0), (300.0, 150.0), (0.0, 300.0)]
     strips = coop.split_strips(tri, 3)
     assert sum(s.area for s in strips) == pytest.approx(0.5 * 300 * 300)
-    for a, b in zip(strips, strips[1:], strict=False):
+    for a, b in itertools.pairwise(strips):
         assert a.intersection(b).area == pytest.approx(0.0, abs=1e-6)  # no overlap
 
 
