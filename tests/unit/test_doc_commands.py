@@ -64,6 +64,31 @@ SUBSTITUTIONS: dict[str, tuple[list[str] | None, str]] = {
         ["hexsitl", "run", "--scenario", "urban", "--exit-after", "1"],
         "real time and no end: one sim second proves the name loads and the vehicle starts",
     ),
+    "hexsitl run --vehicles 3 --scenario fire_survey --speedup 5 --log-dir fleet": (
+        [
+            "hexsitl",
+            "run",
+            "--vehicles",
+            "3",
+            "--scenario",
+            "fire_survey",
+            "--speedup",
+            "5",
+            "--log-dir",
+            "fleet",
+            "--exit-after",
+            "2",
+        ],
+        "no end without a client: two sim seconds of the three vehicles",
+    ),
+    "hexsitl bench fleet": (
+        ["hexsitl", "bench", "fleet", "--help"],
+        "named in prose (minutes of fleet runs and survey flights): --help proves it parses",
+    ),
+    "hexsitl report fleet/vehicle2": (
+        ["hexsitl", "report", "--help"],
+        "named in prose; `hexsitl report logs` above draws a whole report already",
+    ),
     "hexsitl run --scenario fire_survey": (
         ["hexsitl", "run", "--scenario", "fire_survey", "--exit-after", "1"],
         "real time and no end: one sim second",

@@ -172,3 +172,20 @@ def test_other_homes_work_too() -> None:
     assert fix is not None
     # 3 m north of home: 3 / 6_371_000 rad = 2.7e-5 deg (GNSS noise ~1 m: within 2e-5 deg)
     assert fix.lat_deg - home.lat_deg == pytest.approx(2.7e-5, abs=2.5e-5)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--vehicles", "0"], "--vehicles: 0 out of range 1..50"),
+        (["--vehicles", "51"], "--vehicles: 51 out of range 1..50"),
+        (["--vehicles", "3", "--instance", "199"], "--vehicles: instances 199..+3 pass 200"),
+    ],
+)
+def test_a_bad_fleet_size_stops_start_up_with_one_line(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from autopilot.sitl.cli import main
+
+    assert main(["run", *argv]) == 2
+    assert capsys.readouterr().err.strip() == f"hexsitl: error: {message}"
