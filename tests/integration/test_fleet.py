@@ -59,9 +59,7 @@ def test_two_vehicles_in_one_process_arm_and_take_off(tmp_path: Path) -> None:
             alts: dict[int, float] = {}
             lats: dict[int, float] = {}
             deadline = time.monotonic() + 10.0  # 100 s of sim at 10x; the climb takes ~5 s
-            while time.monotonic() < deadline and not (
-                len(alts) == 2 and min(alts.values()) > 2.0
-            ):
+            while time.monotonic() < deadline and not (len(alts) == 2 and min(alts.values()) > 2.0):
                 for c in clients:
                     m = c.recv("GLOBAL_POSITION_INT", timeout_s=2.0)
                     alts[c.sysid] = m.relative_alt / 1e3
