@@ -74,6 +74,8 @@ class Fleet:
     @classmethod
     def build(cls, base: VehicleConfig, params: Sequence[ParamStore]) -> Fleet:
         """One vehicle per parameter store (each vehicle owns its store: MAV_SYS_ID)."""
+        if len({id(p) for p in params}) != len(params):
+            raise ValueError("each vehicle of a fleet needs its own ParamStore")
         configs = fleet_configs(base, len(params))
         world = SharedWorld.from_config(configs[0])
         vehicles = [Vehicle(c, p, world=world) for c, p in zip(configs, params, strict=True)]

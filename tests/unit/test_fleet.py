@@ -70,6 +70,9 @@ def test_fleet_from_a_later_instance_keeps_the_numbering_and_any_port_stays_any(
 def test_fleet_size_is_checked() -> None:
     with pytest.raises(ValueError, match=r"1\.\.50"):
         fleet_configs(VehicleConfig(), 0)
+    store = default_store()
+    with pytest.raises(ValueError, match="its own ParamStore"):
+        Fleet.build(VehicleConfig(), [store, store])  # one MAV_SYS_ID cannot be two sysids
 
 
 def test_vehicles_spawn_3_m_apart_on_a_line_north() -> None:
