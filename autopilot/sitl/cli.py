@@ -199,7 +199,10 @@ def _build_fleet(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         raise ConfigError(f"--vehicles: instances {args.instance}..+{args.vehicles} pass 200")
     cfg, store = _vehicle_config(args)
     stores = [store] + [_vehicle_config(args)[1] for _ in range(args.vehicles - 1)]
-    fleet = Fleet.build(cfg, stores)
+    try:
+        fleet = Fleet.build(cfg, stores)
+    except ValueError as exc:  # a spawn point inside an obstacle of the scenario
+        raise ConfigError(f"--vehicles: {exc}") from None
     for vehicle in fleet.vehicles:
         _preload(args, vehicle)
     return fleet

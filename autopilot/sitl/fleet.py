@@ -23,6 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from autopilot.lib.clock import US_PER_S
+from autopilot.lib.polygon import point_in_polygon
 from autopilot.params.registry import ParamStore
 from autopilot.sitl.runner import (
     MAX_CATCH_UP_TICKS,
@@ -56,6 +57,17 @@ def fleet_configs(base: VehicleConfig, n: int) -> list[VehicleConfig]:
     ]
 
 
+def check_spawn(config: VehicleConfig) -> None:
+    """A vehicle must not start inside an obstacle's footprint (ValueError naming both)."""
+    n, e = config.spawn_ned_m
+    for ob in config.run_scenario.obstacles:
+        if point_in_polygon(n, e, ob.polygon_ne_m):
+            raise ValueError(
+                f"vehicle {config.fleet_index + 1}'s spawn point ({n:g}, {e:g}) m is inside "
+                f"obstacle '{ob.name}'"
+            )
+
+
 def vehicle_log_dir(log_dir: Path | None, k: int) -> Path | None:
     """Vehicle ``k``'s log folder inside the run's: ``vehicle1/``, ``vehicle2/``..."""
     return None if log_dir is None else log_dir / f"vehicle{k + 1}"
@@ -77,6 +89,8 @@ class Fleet:
         if len({id(p) for p in params}) != len(params):
             raise ValueError("each vehicle of a fleet needs its own ParamStore")
         configs = fleet_configs(base, len(params))
+        for c in configs:
+            check_spawn(c)
         world = SharedWorld.from_config(configs[0])
         vehicles = [Vehicle(c, p, world=world) for c, p in zip(configs, params, strict=True)]
         return cls(world, vehicles)

@@ -87,6 +87,19 @@ def test_vehicles_spawn_3_m_apart_on_a_line_north() -> None:
     assert all(v.config.home == fleet.vehicles[0].config.home for v in fleet.vehicles)
 
 
+def test_a_spawn_point_inside_an_obstacle_is_refused() -> None:
+    from sim.world import Obstacle
+
+    base = VehicleConfig()
+    shed = Obstacle("shed", "building", ((5.0, -1.0), (5.0, 1.0), (7.0, 1.0), (7.0, -1.0)), 3.0)
+    cfg = replace(base, scenario=replace(base.scenario, obstacles=(shed,)))
+    _fleet(cfg, 2)  # vehicles at n = 0 and 3 m: clear of the shed (n 5..7)
+    with pytest.raises(
+        ValueError, match=r"vehicle 3's spawn point \(6, 0\) m is inside obstacle 'shed'"
+    ):
+        _fleet(cfg, 3)
+
+
 def test_every_camera_reads_the_one_fire() -> None:
     fleet = _fleet(_fire_config(), 2)
     a, b = (v.payload_sim for v in fleet.vehicles)
