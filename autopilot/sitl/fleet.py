@@ -1,8 +1,9 @@
 """N vehicles in one process over one world: PX4's multi-vehicle SITL numbering.
 
 Vehicle ``k`` of a fleet started at instance ``i0`` is PX4 SITL instance ``i = i0 + k``:
-MAV_SYS_ID ``i + 1``, API link local 14580+i -> remote 14540+i, GCS link local 18570+i ->
-remote 14550 (PX4's ROMFS ``px4-rc.mavlink``; :meth:`RunOptions.ports_for_instance`). The
+MAV_SYS_ID ``i + 1``, API link local 14580+i -> remote 14540+i (14549 above instance 9),
+GCS link local 18570+i -> remote 14550 (PX4's ROMFS ``px4-rc.mavlink``;
+:meth:`RunOptions.ports_for_instance`). The
 vehicles stand :data:`SPAWN_SPACING_M` apart along a line to the north of home, as PX4's
 Gazebo ``sitl_multiple_run.sh`` spawns instance N at y = 3 N m (y is north in Gazebo's ENU
 world). They share one fire and one wind (autopilot/sitl/shared_world.py): the wind is

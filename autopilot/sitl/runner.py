@@ -25,6 +25,7 @@ API_REMOTE_BASE = 14540
 API_LOCAL_BASE = 14580
 GCS_REMOTE_PORT = 14550
 GCS_LOCAL_BASE = 18570
+API_REMOTE_MAX_OFFSET = 9
 MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between looks at the sockets
 LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
 LINGER_WALL_S = 0.5
@@ -50,9 +51,10 @@ class RunOptions:
 
     @staticmethod
     def ports_for_instance(instance: int) -> dict[str, int]:
-        """PX4 SITL's ports for instance ``instance``."""
+        """PX4 SITL's ports for instance ``instance`` (px4-rc.mavlink: instances above 9
+        all send their API link to 14549, which keeps 14550 for the ground station)."""
         return {
-            "api_remote_port": API_REMOTE_BASE + instance,
+            "api_remote_port": API_REMOTE_BASE + min(instance, API_REMOTE_MAX_OFFSET),
             "api_local_port": API_LOCAL_BASE + instance,
             "gcs_remote_port": GCS_REMOTE_PORT,
             "gcs_local_port": GCS_LOCAL_BASE + instance,

@@ -56,6 +56,15 @@ def test_fleet_follows_px4_multi_vehicle_numbering() -> None:
                                          Path("logs/vehicle3")]  # fmt: skip
 
 
+def test_instances_above_9_send_their_api_link_to_14549_as_px4() -> None:
+    # px4-rc.mavlink: [ $px4_instance -gt 9 ] && udp_offboard_port_remote=14549, so the
+    # 11th vehicle does not send its API link to the ground station's 14550
+    opts = fleet_options(RunOptions(), 0, 12)
+    assert [o.api_remote_port for o in opts[8:]] == [14548, 14549, 14549, 14549]
+    assert [o.api_local_port for o in opts[8:]] == [14588, 14589, 14590, 14591]
+    assert all(o.gcs_remote_port == 14550 for o in opts)
+
+
 def test_fleet_from_a_later_instance_keeps_the_numbering_and_any_port_stays_any() -> None:
     configs = fleet_configs(VehicleConfig(instance=4), 2)
     assert [c.sysid for c in configs] == [5, 6]
