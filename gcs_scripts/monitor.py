@@ -9,8 +9,9 @@ S seconds.
 
 Several vehicles (``hexsitl run --vehicles N``): give one connection per vehicle
 (``--urls udpin://0.0.0.0:14540,udpin://0.0.0.0:14541``), or one connection that hears
-them all (their GCS links all send to 14550: ``--url udpin://0.0.0.0:14550 --vehicles
-N``); the view is then one row per sysid.
+them all (their GCS links all send to 14550: ``--url udpin://0.0.0.0:14550``, which shows
+every vehicle heard within DISCOVERY_WINDOW_S of the first; ``--vehicles N`` waits for N);
+the view is then one row per sysid.
 
     python -m gcs_scripts.monitor --url udpin://0.0.0.0:14540
 """
@@ -50,6 +51,9 @@ DEFAULT_URL = "udpin://0.0.0.0:14540"
 REFRESH_S = 0.5
 FIRST_DATA_WAIT_S = 3.0  # --once: how long to wait for every stream to arrive once
 DISCOVERY_POLL_S = 0.1
+DISCOVERY_WINDOW_S = 1.2
+"""After the first vehicle, how long to listen for others on the same connection (every
+autopilot beats at 1 Hz): several heard -> one row per sysid."""
 CLEAR_SCREEN = "\x1b[H\x1b[2J"
 NAN = math.nan
 
@@ -330,6 +334,10 @@ async def monitor(
                 )
                 return 1
             return await _monitor_fleet(drones, once, duration_s, clear, out, download_mission)
+        if vehicles is None:  # one connection: does it hear a fleet (a shared GCS port)?
+            drones = await _autopilots(m, 1 << 30, DISCOVERY_WINDOW_S)
+            if len(drones) > 1:
+                return await _monitor_fleet(drones, once, duration_s, clear, out, download_mission)
         watcher = Watcher(drone, await drone.get_system_id())
         watcher.start(download_mission)
         try:

@@ -6,15 +6,18 @@ from __future__ import annotations
 import math
 import re
 import socket
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import pytest
 
 from tests.integration.mav_client import MavClient
-from tests.integration.vehicle_process import start_vehicle
+from tests.integration.vehicle_process import free_udp_port, start_vehicle
 
 NAN = math.nan
+ROOT = Path(__file__).resolve().parents[2]
 READY_LINE = re.compile(r"hexsitl: vehicle sysid (\d+) ready: API link udp [\d.]+:(\d+) -> (\d+)")
 
 
@@ -34,12 +37,13 @@ def _two_free_ports() -> int:
 
 
 @pytest.mark.integration
-@pytest.mark.timeout(60)
+@pytest.mark.timeout(90)
 def test_two_vehicles_in_one_process_arm_and_take_off(tmp_path: Path) -> None:
     port = _two_free_ports()
+    gcs_port = free_udp_port()  # both GCS links send there, as PX4's all send to 14550
     vp = start_vehicle(
         tmp_path, client_port=port, log_dir=tmp_path / "logs", speedup="10",
-        extra=("--vehicles", "2"),
+        gcs_port=gcs_port, extra=("--vehicles", "2"),
     )  # fmt: skip
     try:
         ready = {int(s): (int(loc), int(rem)) for s, loc, rem in READY_LINE.findall(vp.console())}
@@ -68,6 +72,17 @@ def test_two_vehicles_in_one_process_arm_and_take_off(tmp_path: Path) -> None:
             assert alts[1] > 2.0 and alts[2] > 2.0, alts
             # vehicle 2 stands 3 m north of vehicle 1: 3 m = 2.7e-5 deg of latitude
             assert lats[2] - lats[1] == pytest.approx(2.7e-5, abs=1.5e-5)
+            # the monitor on the shared GCS port hears both: one row per sysid, both armed
+            mon = subprocess.run(
+                [sys.executable, "-m", "gcs_scripts.monitor", "--once", "--no-download",
+                 "--url", f"udpin://0.0.0.0:{gcs_port}", "--timeout", "10"],
+                cwd=ROOT, capture_output=True, text=True, timeout=40, check=False,
+            )  # fmt: skip
+            assert mon.returncode == 0, mon.stderr
+            rows = mon.stdout.strip().splitlines()
+            assert rows[0].startswith("sysid"), mon.stdout
+            assert [r.split()[0] for r in rows[1:]] == ["1", "2"], mon.stdout
+            assert all("ARMED" in r for r in rows[1:]), mon.stdout
         finally:
             for c in clients:
                 c.close()
