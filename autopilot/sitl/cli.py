@@ -98,6 +98,14 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speedup", default="1", help="1 (real time), N, or max (lockstep)")
     p.add_argument("--instance", type=int, default=0, help="instance i: sysid 1+i, ports +i")
     p.add_argument(
+        "--vehicles",
+        type=int,
+        default=1,
+        metavar="N",
+        help="fly N vehicles in one world (instances i..i+N-1, spawned 3 m apart northward, "
+        "logs in LOG_DIR/vehicle1..N)",
+    )
+    p.add_argument(
         "--seed",
         type=int,
         default=0,
@@ -207,6 +215,12 @@ BENCH_TOOLS: tuple[tuple[str, str, str], ...] = (
         "thesis",
         "fly the thesis's chapter-4 trajectories and score them beside its figures",
     ),
+    (
+        "autopilot.tools.bench_fleet",
+        "fleet",
+        "real-time factor of 10 vehicles with a pymavlink client each; time to full coverage"
+        " of the 0.5 km^2 survey with 1, 2 and 4 vehicles",
+    ),
 )
 """``hexsitl bench NAME`` benchmarks in their own modules, same contract as TOOLS."""
 
@@ -227,9 +241,51 @@ def _register(
 
 
 def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from autopilot.sitl.vehicle import Vehicle
+
+    signing_file = None
+    signing_key: bytes | None = None
+    signing_ts = 0
+    if args.signing_key is not None:  # before the vehicle: a bad file fails at once
+        from autopilot.sitl.signing_store import SigningKeyFile
+
+        signing_file = SigningKeyFile(args.signing_key)
+        signing_key, signing_ts = signing_file.load()
+    cfg, store = _vehicle_config(args)
+    vehicle = Vehicle(cfg, store)
+    if signing_file is not None:
+        from autopilot.sitl.signing_store import attach_key_file
+
+        attach_key_file(vehicle.signing, signing_file, signing_key, signing_ts)
+    _preload(args, vehicle)
+    return vehicle
+
+
+def _build_fleet(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """``--vehicles N``: N vehicles over one world, each with its own parameter store."""
+    from autopilot.sitl.fleet import MAX_VEHICLES, Fleet
+
+    if not 1 <= args.vehicles <= MAX_VEHICLES:
+        raise ConfigError(f"--vehicles: {args.vehicles} out of range 1..{MAX_VEHICLES}")
+    if args.instance + args.vehicles - 1 > 200:
+        raise ConfigError(f"--vehicles: instances {args.instance}..+{args.vehicles} pass 200")
+    if args.signing_key is not None:
+        raise ConfigError("--signing-key: not supported with --vehicles > 1 (one key file each)")
+    cfg, store = _vehicle_config(args)
+    stores = [store] + [_vehicle_config(args)[1] for _ in range(args.vehicles - 1)]
+    try:
+        fleet = Fleet.build(cfg, stores)
+    except ValueError as exc:  # a spawn point inside an obstacle of the scenario
+        raise ConfigError(f"--vehicles: {exc}") from None
+    for vehicle in fleet.vehicles:
+        _preload(args, vehicle)
+    return fleet
+
+
+def _vehicle_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from autopilot.params.registry import ParamError, default_store
     from autopilot.sitl.airframe import load_vehicle_file
-    from autopilot.sitl.vehicle import Vehicle, VehicleConfig
+    from autopilot.sitl.vehicle import VehicleConfig
     from sim.vehicle_params import DEFAULT_VEHICLE
     from sim.world import ScenarioError, default_scenario, load_scenario, resolve_scenario
 
@@ -249,14 +305,6 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         raise ConfigError(f"--seed: {args.seed} must be >= 0")
     if not 0 <= args.instance <= 200:
         raise ConfigError(f"--instance: {args.instance} out of range 0..200")
-    signing_file = None
-    signing_key: bytes | None = None
-    signing_ts = 0
-    if args.signing_key is not None:  # before the vehicle: a bad file fails at once
-        from autopilot.sitl.signing_store import SigningKeyFile
-
-        signing_file = SigningKeyFile(args.signing_key)
-        signing_key, signing_ts = signing_file.load()
     store = default_store()
     vp = DEFAULT_VEHICLE
     if args.vehicle is not None:  # the plant, and perhaps the airframe parameters for it
@@ -283,11 +331,10 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         scenario=scenario,
         scenario_path=scenario_path,
     )
-    vehicle = Vehicle(cfg, store)
-    if signing_file is not None:
-        from autopilot.sitl.signing_store import attach_key_file
+    return cfg, store
 
-        attach_key_file(vehicle.signing, signing_file, signing_key, signing_ts)
+
+def _preload(args: argparse.Namespace, vehicle) -> None:  # type: ignore[no-untyped-def]
     if args.mission is not None:
         from autopilot.sitl.qgc_plan import PlanError
 
@@ -297,7 +344,6 @@ def _build_vehicle(args: argparse.Namespace):  # type: ignore[no-untyped-def]
             vehicle.preload_plan(args.mission)
         except PlanError as exc:
             raise _file_error("--mission", args.mission, exc) from None
-    return vehicle
 
 
 def _load_events(path: Path | None) -> tuple[SimEvent, ...]:
@@ -326,13 +372,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.log_dir is not None:
         check_log_dir(args.log_dir)
     events = _load_events(args.events)
-    vehicle = _build_vehicle(args)
-    if vehicle.signing.key is None and vehicle.params.get_int("MAV_SIGN_CFG") != 0:
-        print(
-            "hexsitl: warning: MAV_SIGN_CFG requires signing but no key is set: every frame "
-            "is accepted until SETUP_SIGNING installs one (see --signing-key)",
-            file=sys.stderr,
-        )
+    if args.vehicles != 1:
+        fleet = _build_fleet(args)
+    else:
+        vehicle = _build_vehicle(args)
+        if vehicle.signing.key is None and vehicle.params.get_int("MAV_SIGN_CFG") != 0:
+            print(
+                "hexsitl: warning: MAV_SIGN_CFG requires signing but no key is set: every "
+                "frame is accepted until SETUP_SIGNING installs one (see --signing-key)",
+                file=sys.stderr,
+            )
     ports = RunOptions.ports_for_instance(args.instance)
     overrides = {
         "api_remote_port": args.api_port,
@@ -354,6 +403,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         instance=args.instance,
         events=events,
     )
+    if args.vehicles != 1:
+        from autopilot.sitl.fleet import run_fleet_blocking
+
+        run_fleet_blocking(fleet, opts)
+        return 0
     run_blocking(vehicle, opts)
     if args.signing_key is not None:
         from autopilot.sitl.signing_store import save_timestamp_at_exit
