@@ -34,6 +34,7 @@ from autopilot.sitl.runner import (
     RunResult,
 )
 from autopilot.sitl.shared_world import SharedWorld
+from autopilot.sitl.transport import PortInUseError
 from autopilot.sitl.vehicle import Vehicle
 from autopilot.sitl.vehicle_config import FAST_DT_S, FAST_DT_US, VehicleConfig
 
@@ -139,6 +140,7 @@ def fleet_options(options: RunOptions, instance0: int, n: int) -> list[RunOption
             replace(
                 options,
                 log_dir=vehicle_log_dir(options.log_dir, k),
+                instance=instance0 + k,
                 api_remote_port=shift("api_remote_port"),
                 api_local_port=shift("api_local_port"),
                 gcs_remote_port=shift("gcs_remote_port"),
@@ -246,6 +248,13 @@ def run_fleet_blocking(fleet: Fleet, options: RunOptions) -> list[RunResult]:
 
     try:
         return asyncio.run(main())
+    except PortInUseError as exc:
+        print(
+            f"hexsitl: UDP {exc.host}:{exc.port} is in use (a vehicle of instances "
+            f"{options.instance}..{options.instance + len(fleet.vehicles) - 1} already running?)",
+            file=sys.stderr,
+        )
+        raise SystemExit(2) from None
     except OSError as exc:
         print(f"hexsitl: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
