@@ -1,8 +1,20 @@
 """The flight log: truth, estimate, setpoint and actuators at the outer-loop rate.
 
-One row per outer tick, kept as plain tuples (cheap to append) and written once at the
-end as a compressed ``.npz`` (and a CSV for spreadsheets). Tests and the benchmark read it
-to measure tracking error; with the same seed and no peer it is identical bit for bit.
+One row per outer tick, appended as a plain tuple (cheap on the hot path). Tests and the
+benchmarks read the columns after an in-process run; with the same seed and no peer the
+log is identical bit for bit.
+
+**Streaming.** A run with a log directory calls :meth:`FlightLog.open_stream`; from then on
+each :meth:`FlightLog.flush` (the runner calls it every wall second) writes the rows since
+the last flush as one record batch of an Arrow IPC *stream* file, ``flight_log.arrows``,
+and drops them from memory. Why that format: a stream file has no footer, so after a
+kill -9 a reader gets every batch up to the last complete one (a Parquet file is
+unreadable until its footer is written); it keeps float64 exactly (CSV would need 17
+digits a value and ~20x the CPU); pyarrow, pandas and polars read it directly. At a clean
+exit :meth:`save` also writes ``flight_log.npz``/``.csv`` from it, as before.
+
+Without a stream the rows stay in memory (in-process tests and benches read them all),
+unless :attr:`FlightLog.retain_rows` bounds them (``hexsitl run`` without ``--log-dir``).
 """
 
 from __future__ import annotations
@@ -16,8 +28,16 @@ import numpy as np
 from autopilot.lib.rotation import euler_from_quat
 
 if TYPE_CHECKING:
+    import pyarrow as pa
+
     from autopilot.sitl.vehicle import Vehicle
     from sim.collision import Collision
+
+RETAINED_EVENTS = 256
+"""Events kept in memory when :attr:`FlightLog.retain_rows` bounds the log (no stream)."""
+
+STREAM_FILE = "flight_log.arrows"
+"""The streamed flight log (Arrow IPC stream format, one record batch per flush)."""
 
 COLLISION_COLUMNS = "time_s,obstacle,kind,contact,n_m,e_m,d_m,speed_m_s"
 """collisions.csv, written beside the log: one row per contact with an obstacle."""
@@ -66,13 +86,44 @@ COLUMNS: tuple[str, ...] = (
 )
 
 
+def collision_row(c: Collision) -> str:
+    """One collisions.csv line (with its newline)."""
+    n, e, d = c.pos_ned_m
+    return (f"{c.time_us * 1e-6:.3f},{c.obstacle},{c.kind},{c.contact},"
+            f"{n:.2f},{e:.2f},{d:.2f},{c.speed_m_s:.2f}\n")  # fmt: skip
+
+
 class FlightLog:
-    """Append-only rows of the columns above."""
+    """Append-only rows of the columns above, in memory or streamed to disk."""
 
     def __init__(self) -> None:
         self.rows: list[tuple[float, ...]] = []
+        """The rows in memory: all of them without a stream, those since the last flush
+        with one (at most :attr:`retain_rows` after a flush when that is set)."""
         self.collisions: list[Collision] = []
-        """Contacts with obstacles, in order (the vehicle appends them as they happen)."""
+        """Contacts with obstacles, in order (the vehicle appends them as they happen;
+        a few per flight at most, the run's log streams them to collisions.csv)."""
+        self.events: list[tuple[int, int, str]] = []
+        """(time µs, severity, text) of every STATUSTEXT the vehicle sent, in order. The
+        run's log streams them to events.csv and drops the flushed ones."""
+        self.retain_rows: int | None = None
+        """Without a stream: rows kept in memory after a flush (None: all; when set, the
+        last :data:`RETAINED_EVENTS` events are kept too)."""
+        self.rows_flushed = 0
+        """Rows already written to the stream (not in :attr:`rows`)."""
+        self._stream_path: Path | None = None
+        self._sink: pa.NativeFile | None = None
+        self._writer: pa.ipc.RecordBatchStreamWriter | None = None
+        self._schema: pa.Schema | None = None
+
+    @property
+    def n_rows(self) -> int:
+        """Rows logged so far (flushed and in memory)."""
+        return self.rows_flushed + len(self.rows)
+
+    @property
+    def stream_path(self) -> Path | None:
+        return self._stream_path
 
     def append(self, now_us: int, v: Vehicle) -> None:
         s = v.plant
@@ -109,15 +160,77 @@ class FlightLog:
             )
         )
 
+    # ------------------------------------------------------------------ streaming
+    def open_stream(self, directory: Path) -> Path:
+        """Stream to ``directory/flight_log.arrows`` from now on (rows in memory go first,
+        at the next flush). Returns the file's path."""
+        import pyarrow as pa  # here: only a run with a log directory needs it
+
+        if self._writer is not None:
+            raise ValueError(f"flight log already streams to {self._stream_path}")
+        directory.mkdir(parents=True, exist_ok=True)
+        path = directory / STREAM_FILE
+        self._schema = pa.schema([(c, pa.float64()) for c in COLUMNS])
+        self._sink = pa.OSFile(str(path), "wb")  # unbuffered: a batch written is in the file
+        self._writer = pa.ipc.new_stream(self._sink, self._schema)
+        self._stream_path = path
+        return path
+
+    def flush(self) -> None:
+        """Write the rows since the last flush to the stream and drop them from memory
+        (without a stream: trim the memory to :attr:`retain_rows`). Cheap when idle."""
+        rows = self.rows
+        if self._writer is None:
+            keep = self.retain_rows
+            if keep is not None:
+                if len(rows) > keep:
+                    del rows[: len(rows) - keep]
+                if len(self.events) > RETAINED_EVENTS:
+                    del self.events[: len(self.events) - RETAINED_EVENTS]
+            return
+        if not rows:
+            return
+        import pyarrow as pa
+
+        arr = np.asarray(rows, dtype=float)
+        batch = pa.RecordBatch.from_arrays(
+            [pa.array(arr[:, i]) for i in range(arr.shape[1])], schema=self._schema
+        )
+        self._writer.write_batch(batch)
+        self.rows_flushed += len(rows)
+        self.rows = []
+
+    def close_stream(self) -> None:
+        """Flush and end the stream (its end-of-stream marker); rows stay readable from the
+        file through :meth:`as_array`."""
+        if self._writer is None:
+            return
+        self.flush()
+        self._writer.close()
+        assert self._sink is not None
+        self._sink.close()
+        self._writer = None
+        self._sink = None
+
+    # ------------------------------------------------------------------ reading
     def as_array(self) -> np.ndarray:
-        if not self.rows:
+        """(rows, len(COLUMNS)) of every row logged: the stream's and those in memory."""
+        parts: list[np.ndarray] = []
+        if self._stream_path is not None and self.rows_flushed:
+            parts.append(read_stream(self._stream_path))
+        if self.rows:
+            parts.append(np.asarray(self.rows, dtype=float))
+        if not parts:
             return np.zeros((0, len(COLUMNS)))
-        return np.asarray(self.rows, dtype=float)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def column(self, name: str) -> np.ndarray:
         return self.as_array()[:, COLUMNS.index(name)]
 
     def save(self, directory: Path) -> Path:
+        """Write flight_log.npz/.csv and collisions.csv into ``directory`` (the stream, if
+        any, is closed first: this is the end of the run)."""
+        self.close_stream()
         directory.mkdir(parents=True, exist_ok=True)
         arr = self.as_array()
         path = directory / "flight_log.npz"
@@ -129,14 +242,43 @@ class FlightLog:
         with (directory / "collisions.csv").open("w") as f:
             f.write(COLLISION_COLUMNS + "\n")
             for c in self.collisions:
-                n, e, d = c.pos_ned_m
-                f.write(f"{c.time_us * 1e-6:.3f},{c.obstacle},{c.kind},{c.contact},"
-                        f"{n:.2f},{e:.2f},{d:.2f},{c.speed_m_s:.2f}\n")  # fmt: skip
+                f.write(collision_row(c))
         return path
 
 
+def read_stream(path: Path) -> np.ndarray:
+    """(rows, columns) of every complete record batch in a streamed flight log: a file cut
+    short by a crash yields the batches before the cut."""
+    import pyarrow as pa
+
+    batches: list[np.ndarray] = []
+    with pa.OSFile(str(path), "rb") as f:
+        try:
+            reader = pa.ipc.open_stream(f)
+        except (pa.ArrowInvalid, OSError):  # not even the schema made it to the disk
+            return np.zeros((0, len(COLUMNS)))
+        names = reader.schema.names
+        if tuple(names) != COLUMNS:
+            raise ValueError(f"{path}: columns {names} are not the flight log's")
+        while True:
+            try:
+                b = reader.read_next_batch()
+            except StopIteration:
+                break
+            except (pa.ArrowInvalid, OSError):  # a batch cut in the middle: stop before it
+                break
+            batches.append(np.column_stack([c.to_numpy() for c in b.columns]))
+    if not batches:
+        return np.zeros((0, len(COLUMNS)))
+    return np.concatenate(batches)
+
+
 def load_flight_log(path: Path) -> dict[str, np.ndarray]:
-    """{column: values} from a saved ``flight_log.npz``."""
+    """{column: values} from a saved ``flight_log.npz`` or a streamed ``flight_log.arrows``
+    (all complete batches of a run cut short)."""
+    if path.suffix == ".arrows":
+        data = read_stream(path)
+        return {c: data[:, i] for i, c in enumerate(COLUMNS)}
     with np.load(path) as z:
         data = z["data"]
         cols = [str(c) for c in z["columns"]]

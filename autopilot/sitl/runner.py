@@ -18,6 +18,7 @@ from pathlib import Path
 from autopilot.lib.clock import US_PER_S
 from autopilot.mavlink.tlog import TlogWriter
 from autopilot.sitl.log_store import DirectoryLogStore
+from autopilot.sitl.run_logs import RunLogStream
 from autopilot.sitl.transport import LinkAddress, UdpLink
 from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
 
@@ -30,6 +31,8 @@ LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall ti
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
 MAX_DATAGRAM_BYTES = 1200  # frames sent together share a datagram up to this size (MTU-safe)
+LOG_FLUSH_PERIOD_S = 1.0  # wall time between log flushes: a kill -9 loses at most this much
+ROWS_WITHOUT_LOG_DIR = 3000  # 60 s of flight log at 50 Hz kept in memory without --log-dir
 
 
 @dataclass(frozen=True, slots=True)
@@ -110,16 +113,38 @@ class Runner:
         self._landed_mark: tuple[int, float] | None = None
         self._epoch_unix_us = time.time_ns() // 1000
         self.tlog: TlogWriter | None = None
+        self.logs: RunLogStream | None = None
+        self._next_flush_s = 0.0
         if options.log_dir is not None:
             options.log_dir.mkdir(parents=True, exist_ok=True)
             self.tlog = TlogWriter(options.log_dir / "flight.tlog")
             vehicle.set_frame_sink(self.frame_sink)
             vehicle.set_log_store(DirectoryLogStore([self.tlog.path], self.tlog.flush))
+            self.logs = RunLogStream(vehicle, options.log_dir, options.speedup)
+        else:
+            vehicle.log.retain_rows = ROWS_WITHOUT_LOG_DIR  # nothing reads more: stay flat
 
     def frame_sink(self, frame: bytes) -> None:
         """Every MAVLink frame in and out, stamped on the sim clock from the start epoch."""
         if self.tlog is not None:
             self.tlog.write(self._epoch_unix_us + self.vehicle.now_us, frame)
+
+    def flush_logs(self) -> None:
+        """Put everything logged so far on disk (the tlog, the flight log, detections,
+        events, run.json); without a log dir, trim the in-memory log to its bound."""
+        if self.tlog is not None:
+            self.tlog.flush()
+        if self.logs is not None:
+            self.logs.flush()
+        else:
+            self.vehicle.log.flush()
+
+    def _flush_logs_if_due(self) -> None:
+        """flush_logs once every LOG_FLUSH_PERIOD_S of wall time (one clock read when not due)."""
+        t = time.monotonic()
+        if t >= self._next_flush_s:
+            self._next_flush_s = t + LOG_FLUSH_PERIOD_S
+            self.flush_logs()
 
     def stop(self, reason: str) -> None:
         self._stop_reason = reason
@@ -224,6 +249,7 @@ class Runner:
                 next_wall = wall0 + (v.now_us + FAST_DT_US - sim0_us) / (speed * US_PER_S)
                 await asyncio.sleep(max(0.0, next_wall - time.monotonic()))
             reason = self._ended()
+            self._flush_logs_if_due()
         self._service_links()
         return self._finish(reason, time.monotonic() - wall0)
 
@@ -240,6 +266,8 @@ class Runner:
             link.close()
         if self.tlog is not None:
             self.tlog.close()
+        if self.logs is not None:
+            self.logs.close()
         log_dir = self.options.log_dir
         if log_dir is not None:
             self.vehicle.save_logs(log_dir, self.options.speedup)

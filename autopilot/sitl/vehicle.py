@@ -516,6 +516,7 @@ class Vehicle:
         return self.links[link_index].outgoing(self.clock.now_us, wall_us)
 
     def broadcast_statustext(self, severity: int, text: str) -> None:
+        self.log.events.append((self.clock.now_us, severity, text))  # events.csv
         for link in self.links:
             link.statustext(severity, text)
 

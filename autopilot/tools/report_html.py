@@ -19,7 +19,16 @@ import numpy as np
 from autopilot.tools.report_inputs import DETECTIONS, FIRE, FLIGHT_LOG, RUN_INFO, ReportInputs
 from autopilot.tools.report_summary import Summary
 
-LOG_FILES = (FLIGHT_LOG, "flight_log.csv", "flight.tlog", RUN_INFO, FIRE, DETECTIONS)
+LOG_FILES = (
+    FLIGHT_LOG,
+    "flight_log.csv",
+    "flight_log.arrows",
+    "flight.tlog",
+    RUN_INFO,
+    FIRE,
+    DETECTIONS,
+    "events.csv",
+)
 
 CSS = """
 body { font-family: sans-serif; max-width: 1100px; margin: 1em auto; padding: 0 1em;

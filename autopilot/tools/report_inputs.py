@@ -23,11 +23,13 @@ import numpy as np
 from autopilot.lib.config_error import ConfigError
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.payload.fire_detection import CSV_COLUMNS
-from autopilot.sitl.flight_log import COLUMNS, load_flight_log
+from autopilot.sitl.flight_log import COLUMNS, STREAM_FILE, load_flight_log
 from autopilot.tools.detection_truth import TRUTH_FILE
 from sim.world import Scenario, ScenarioError, World, default_scenario, load_scenario
 
 FLIGHT_LOG = "flight_log.npz"
+"""Written at a clean exit; a run cut short (kill -9) leaves only the streamed
+:data:`STREAM_FILE`, which the report reads instead."""
 RUN_INFO = "run.json"
 FIRE = "fire.npz"
 DETECTIONS = "detections.csv"
@@ -52,6 +54,10 @@ class RunInfo:
     seed: int
     speedup: float | None
     vehicle: str
+    finished: bool = True
+    """False: run.json still says 'running' (the run was cut short before its end)."""
+    sim_time_s: float | None = None
+    """Sim time reached (at the end, or at the last flush of a run cut short)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,13 +153,24 @@ def load_inputs(log_dir: Path, scenario_override: Path | None = None) -> ReportI
     if not log_dir.is_dir():
         raise ConfigError(f"LOG_DIR: {log_dir} is not a directory")
     path = log_dir / FLIGHT_LOG
-    if not path.is_file():
-        raise ConfigError(f"LOG_DIR: {log_dir} has no {FLIGHT_LOG} (not a hexsitl log directory?)")
-    log = _flight_log(path)
     notes: list[str] = []
+    if not path.is_file():
+        if not (log_dir / STREAM_FILE).is_file():
+            raise ConfigError(
+                f"LOG_DIR: {log_dir} has no {FLIGHT_LOG} or {STREAM_FILE} "
+                "(not a hexsitl log directory?)"
+            )
+        path = log_dir / STREAM_FILE
+    log = _flight_log(path)
     run = _run_info(log_dir / RUN_INFO) if (log_dir / RUN_INFO).is_file() else None
     if run is None:
         notes.append(f"no {RUN_INFO}: the default scenario and its home are assumed")
+    if path.name == STREAM_FILE or (run is not None and not run.finished):
+        t_end = float(log["time_s"][-1])
+        notes.append(
+            f"the run was cut short (no end-of-run summary): drawn from what was flushed, "
+            f"up to {t_end:.1f} s of sim time; detections keep their track ids as first seen"
+        )
     scenario = _scenario(log_dir, run, scenario_override)
     fire = _fire(log_dir / FIRE) if (log_dir / FIRE).is_file() else None
     dets = _detections(log_dir / DETECTIONS) if (log_dir / DETECTIONS).is_file() else None
@@ -195,6 +212,8 @@ def _run_info(path: Path) -> RunInfo:
             seed=int(d.get("seed", 0)),
             speedup=None if sp is None else float(sp),
             vehicle=str(d.get("vehicle", "")),
+            finished=d.get("status", "finished") != "running",  # older logs: no status
+            sim_time_s=None if d.get("sim_time_s") is None else float(d["sim_time_s"]),
         )
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ConfigError(f"LOG_DIR: {path}: {exc!r}") from None
