@@ -147,6 +147,11 @@ BENCH_TOOLS: tuple[tuple[str, str, str], ...] = (
         "thesis",
         "fly the thesis's chapter-4 trajectories and score them beside its figures",
     ),
+    (
+        "autopilot.tools.bench_soak",
+        "soak",
+        "memory over a long run: the vehicle's RSS every sim-minute with a client attached",
+    ),
 )
 """``hexsitl bench NAME`` benchmarks in their own modules, same contract as TOOLS."""
 

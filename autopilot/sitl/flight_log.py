@@ -5,13 +5,17 @@ benchmarks read the columns after an in-process run; with the same seed and no p
 log is identical bit for bit.
 
 **Streaming.** A run with a log directory calls :meth:`FlightLog.open_stream`; from then on
-each :meth:`FlightLog.flush` (the runner calls it every wall second) writes the rows since
-the last flush as one record batch of an Arrow IPC *stream* file, ``flight_log.arrows``,
-and drops them from memory. Why that format: a stream file has no footer, so after a
-kill -9 a reader gets every batch up to the last complete one (a Parquet file is
-unreadable until its footer is written); it keeps float64 exactly (CSV would need 17
-digits a value and ~20x the CPU); pyarrow, pandas and polars read it directly. At a clean
-exit :meth:`save` also writes ``flight_log.npz``/``.csv`` from it, as before.
+each :meth:`FlightLog.flush` (the runner calls it every wall second) appends the rows since
+the last flush to ``flight_log.bin`` and drops them from memory. The format is the
+simplest one a crash cannot break: a text header (magic line, then the column names
+comma-separated, padded with spaces to a multiple of 8 bytes) followed by the rows as
+little-endian float64, row after row, no footer. After a kill -9 the file holds every row
+up to the last flush (a partial last row, if any, is ignored by :func:`read_stream`);
+``numpy.fromfile(path, "<f8", offset=header)`` reads it. Why not Parquet or Arrow: a
+Parquet file is unreadable until its footer is written, and pyarrow (Arrow IPC streams
+would do) costs ~55 MB of RSS and ~0.4 s of start-up in every run; CSV would need 17
+digits a value to stay bit-exact and ~20x the CPU per flush. At a clean exit :meth:`save`
+also writes ``flight_log.npz``/``.csv`` from it, as before.
 
 Without a stream the rows stay in memory (in-process tests and benches read them all),
 unless :attr:`FlightLog.retain_rows` bounds them (``hexsitl run`` without ``--log-dir``).
@@ -28,7 +32,7 @@ import numpy as np
 from autopilot.lib.rotation import euler_from_quat
 
 if TYPE_CHECKING:
-    import pyarrow as pa
+    from typing import BinaryIO
 
     from autopilot.sitl.vehicle import Vehicle
     from sim.collision import Collision
@@ -36,8 +40,9 @@ if TYPE_CHECKING:
 RETAINED_EVENTS = 256
 """Events kept in memory when :attr:`FlightLog.retain_rows` bounds the log (no stream)."""
 
-STREAM_FILE = "flight_log.arrows"
-"""The streamed flight log (Arrow IPC stream format, one record batch per flush)."""
+STREAM_FILE = "flight_log.bin"
+"""The streamed flight log: :data:`STREAM_MAGIC`, a header, float64 rows (see above)."""
+STREAM_MAGIC = b"HEXSITL-FLIGHT-LOG 1\n"
 
 COLLISION_COLUMNS = "time_s,obstacle,kind,contact,n_m,e_m,d_m,speed_m_s"
 """collisions.csv, written beside the log: one row per contact with an obstacle."""
@@ -112,9 +117,7 @@ class FlightLog:
         self.rows_flushed = 0
         """Rows already written to the stream (not in :attr:`rows`)."""
         self._stream_path: Path | None = None
-        self._sink: pa.NativeFile | None = None
-        self._writer: pa.ipc.RecordBatchStreamWriter | None = None
-        self._schema: pa.Schema | None = None
+        self._sink: BinaryIO | None = None
 
     @property
     def n_rows(self) -> int:
@@ -162,17 +165,14 @@ class FlightLog:
 
     # ------------------------------------------------------------------ streaming
     def open_stream(self, directory: Path) -> Path:
-        """Stream to ``directory/flight_log.arrows`` from now on (rows in memory go first,
+        """Stream to ``directory/flight_log.bin`` from now on (rows in memory go first,
         at the next flush). Returns the file's path."""
-        import pyarrow as pa  # here: only a run with a log directory needs it
-
-        if self._writer is not None:
+        if self._sink is not None:
             raise ValueError(f"flight log already streams to {self._stream_path}")
         directory.mkdir(parents=True, exist_ok=True)
         path = directory / STREAM_FILE
-        self._schema = pa.schema([(c, pa.float64()) for c in COLUMNS])
-        self._sink = pa.OSFile(str(path), "wb")  # unbuffered: a batch written is in the file
-        self._writer = pa.ipc.new_stream(self._sink, self._schema)
+        self._sink = path.open("wb", buffering=0)  # unbuffered: a row written is in the file
+        self._sink.write(stream_header())
         self._stream_path = path
         return path
 
@@ -180,7 +180,7 @@ class FlightLog:
         """Write the rows since the last flush to the stream and drop them from memory
         (without a stream: trim the memory to :attr:`retain_rows`). Cheap when idle."""
         rows = self.rows
-        if self._writer is None:
+        if self._sink is None:
             keep = self.retain_rows
             if keep is not None:
                 if len(rows) > keep:
@@ -190,26 +190,17 @@ class FlightLog:
             return
         if not rows:
             return
-        import pyarrow as pa
-
-        arr = np.asarray(rows, dtype=float)
-        batch = pa.RecordBatch.from_arrays(
-            [pa.array(arr[:, i]) for i in range(arr.shape[1])], schema=self._schema
-        )
-        self._writer.write_batch(batch)
+        self._sink.write(np.asarray(rows, dtype="<f8").tobytes())  # one write per flush
         self.rows_flushed += len(rows)
         self.rows = []
 
     def close_stream(self) -> None:
-        """Flush and end the stream (its end-of-stream marker); rows stay readable from the
-        file through :meth:`as_array`."""
-        if self._writer is None:
+        """Flush and close the stream; rows stay readable from the file through
+        :meth:`as_array`."""
+        if self._sink is None:
             return
         self.flush()
-        self._writer.close()
-        assert self._sink is not None
         self._sink.close()
-        self._writer = None
         self._sink = None
 
     # ------------------------------------------------------------------ reading
@@ -246,37 +237,34 @@ class FlightLog:
         return path
 
 
-def read_stream(path: Path) -> np.ndarray:
-    """(rows, columns) of every complete record batch in a streamed flight log: a file cut
-    short by a crash yields the batches before the cut."""
-    import pyarrow as pa
+def stream_header(columns: tuple[str, ...] = COLUMNS) -> bytes:
+    """The magic line and the column names, padded so that the rows start 8-byte aligned."""
+    names = ",".join(columns).encode()
+    n = len(STREAM_MAGIC) + len(names) + 1
+    return STREAM_MAGIC + names + b" " * (-n % 8) + b"\n"
 
-    batches: list[np.ndarray] = []
-    with pa.OSFile(str(path), "rb") as f:
-        try:
-            reader = pa.ipc.open_stream(f)
-        except (pa.ArrowInvalid, OSError):  # not even the schema made it to the disk
-            return np.zeros((0, len(COLUMNS)))
-        names = reader.schema.names
-        if tuple(names) != COLUMNS:
-            raise ValueError(f"{path}: columns {names} are not the flight log's")
-        while True:
-            try:
-                b = reader.read_next_batch()
-            except StopIteration:
-                break
-            except (pa.ArrowInvalid, OSError):  # a batch cut in the middle: stop before it
-                break
-            batches.append(np.column_stack([c.to_numpy() for c in b.columns]))
-    if not batches:
-        return np.zeros((0, len(COLUMNS)))
-    return np.concatenate(batches)
+
+def read_stream(path: Path) -> np.ndarray:
+    """(rows, columns) of every complete row of a streamed flight log: a file cut short by
+    a crash yields the rows before the cut."""
+    with path.open("rb") as f:
+        magic = f.readline()
+        names = f.readline()
+        offset = f.tell()
+    if magic != STREAM_MAGIC or not names.endswith(b"\n"):
+        raise ValueError(f"{path} is not a streamed hexsitl flight log")
+    cols = tuple(names.decode().strip().split(","))
+    if cols != COLUMNS:
+        raise ValueError(f"{path}: columns {cols} are not the flight log's")
+    data = np.fromfile(path, dtype="<f8", offset=offset)
+    n = data.size // len(COLUMNS)
+    return data[: n * len(COLUMNS)].reshape(n, len(COLUMNS)).astype(float)
 
 
 def load_flight_log(path: Path) -> dict[str, np.ndarray]:
-    """{column: values} from a saved ``flight_log.npz`` or a streamed ``flight_log.arrows``
-    (all complete batches of a run cut short)."""
-    if path.suffix == ".arrows":
+    """{column: values} from a saved ``flight_log.npz`` or a streamed ``flight_log.bin``
+    (every complete row of a run cut short)."""
+    if path.suffix == ".bin":
         data = read_stream(path)
         return {c: data[:, i] for i, c in enumerate(COLUMNS)}
     with np.load(path) as z:

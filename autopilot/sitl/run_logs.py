@@ -1,7 +1,7 @@
 """The files a run leaves in its log directory: streamed while it flies, completed at exit.
 
 While the run goes on (:class:`RunLogStream`, flushed by the runner every wall second):
-flight_log.arrows (the flight log, see autopilot/sitl/flight_log.py), detections.csv (what
+flight_log.bin (the flight log, see autopilot/sitl/flight_log.py), detections.csv (what
 the stack detected, no truth; track ids as at detection time), events.csv (every
 STATUSTEXT the vehicle sent: failsafes, commander events, fires, collisions),
 geofence.csv (the breaches the stack's monitor saw), collisions.csv, and run.json (written

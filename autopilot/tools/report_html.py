@@ -22,7 +22,7 @@ from autopilot.tools.report_summary import Summary
 LOG_FILES = (
     FLIGHT_LOG,
     "flight_log.csv",
-    "flight_log.arrows",
+    "flight_log.bin",
     "flight.tlog",
     RUN_INFO,
     FIRE,
