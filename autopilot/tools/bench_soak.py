@@ -34,6 +34,8 @@ WARMUP_S = 60.0
 TARGET_GROWTH_MB = 10.0
 """Issue 11: at most 10 MB of RSS growth after the first sim-minute over a sim-hour."""
 READY_TIMEOUT_S = 20.0
+CLOCKED = ("ATTITUDE", "GLOBAL_POSITION_INT")
+"""The autopilot's messages whose ``time_boot_ms`` is its sim clock (some send 0)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,9 +82,11 @@ def soak(
     log_dir: Path,
     *,
     sample_period_s: float = SAMPLE_PERIOD_S,
+    max_wall_s: float | None = None,
     say: Callable[[str], None] = lambda line: None,
 ) -> SoakResult:
-    """Run the vehicle for ``sim_s`` of sim time with a client attached; RSS samples."""
+    """Run the vehicle for ``sim_s`` of sim time with a client attached (or ``max_wall_s``
+    of wall time, then SIGTERM: a clean exit); RSS every ``sample_period_s`` sim s."""
     from pymavlink.dialects.v20 import common as mav
 
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -112,6 +116,9 @@ def soak(
     try:
         while proc.poll() is None:
             now = time.monotonic()
+            if max_wall_s is not None and now - t0 >= max_wall_s:
+                proc.terminate()  # SIGTERM: the vehicle writes its logs and exits 0
+                break
             if peer is None and now - t0 > READY_TIMEOUT_S:
                 raise RuntimeError(f"no telemetry from the vehicle in {READY_TIMEOUT_S:g} s")
             if peer is not None and now >= next_beat:
@@ -123,8 +130,10 @@ def soak(
                 continue
             for msg in rx.parse_buffer(data) or []:
                 frames += 1
-                boot_ms = getattr(msg, "time_boot_ms", None)
-                if boot_ms is None or boot_ms / 1000.0 < next_sample_s:
+                if msg.get_type() not in CLOCKED or msg.get_srcComponent() != 1:
+                    continue
+                boot_ms = msg.time_boot_ms
+                if boot_ms / 1000.0 < next_sample_s:
                     continue
                 try:
                     r = rss_mb(proc.pid)
