@@ -1,7 +1,7 @@
 """The run's log files as the log protocol serves them (the file I/O behind LogStore).
 
-With ``--log-dir`` the vehicle serves ``flight.tlog``, the only file written while the run
-goes on (the flight log, run.json and the rest are written at the end). Listing flushes the
+With ``--log-dir`` the vehicle serves ``flight.tlog`` (the runner flushes it every wall
+second; the streamed flight log and CSVs beside it are not served). Listing flushes the
 .tlog writer first, so the size listed is all the file holds then; the file only grows, so
 its first ``size`` bytes stay what was listed. LOG_ERASE hides the logs for the rest of the
 run: the files stay on disk, they are the run's output that ``--log-dir`` asked for.

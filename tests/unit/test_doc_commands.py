@@ -84,6 +84,10 @@ SUBSTITUTIONS: dict[str, tuple[list[str] | None, str]] = {
         ["hexsitl", "bench", "thesis", "--cases", "4.1", "--duration-s", "10"],
         "five cases at full length take minutes: the first case, 10 s",
     ),
+    "hexsitl bench soak --sim-s 3600": (
+        ["hexsitl", "bench", "soak", "--sim-s", "120"],
+        "the full sim-hour takes minutes at --speedup max: two sim-minutes prove it runs",
+    ),
     "hexsitl bench fire": (
         ["hexsitl", "bench", "fire", "--help"],
         "named in prose (several minutes of survey flights): --help proves it parses",

@@ -146,5 +146,5 @@ def test_the_report_reads_a_log_dir_cut_short(tmp_path: Path) -> None:
 
 
 def test_a_dir_without_any_flight_log_is_refused(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match="no flight_log.npz or flight_log.bin"):
+    with pytest.raises(ConfigError, match=r"no flight_log\.npz or flight_log\.bin"):
         load_inputs(tmp_path)
