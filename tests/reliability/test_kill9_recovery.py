@@ -16,13 +16,12 @@ import os
 import signal
 import socket
 import struct
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mav
 
+from autopilot.sitl import cli
 from autopilot.sitl.flight_log import STREAM_FILE, load_flight_log
 from autopilot.tools.bench import open_field_scenario, standard_mission
 from tests.integration.vehicle_process import start_vehicle
@@ -108,9 +107,7 @@ def test_kill9_mid_mission_keeps_everything_up_to_the_last_flush(tmp_path: Path)
     with (log_dir / "detections.csv").open() as f:
         assert csv.DictReader(f).fieldnames is not None  # readable (open field: none)
 
-    out = tmp_path / "report"
-    cmd = [sys.executable, "-m", "autopilot.sitl.cli", "report", str(log_dir), "--out", str(out),
-           "--animation", "none", "--no-hdop"]  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
-    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "report"  # `hexsitl report`, in-process: spares an interpreter start
+    args = ["report", str(log_dir), "--out", str(out), "--animation", "none", "--no-hdop"]
+    assert cli.main(args) == 0
     assert "cut short" in (out / "report.html").read_text()
