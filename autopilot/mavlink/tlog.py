@@ -14,7 +14,7 @@ _STAMP = struct.Struct(">Q")
 
 class TlogWriter:
     """Buffered .tlog writer; the caller passes the timestamp (no clock reads here) and
-    calls :meth:`flush` on its own clock (the runner: every wall second, so a kill -9 loses
+    calls :meth:`flush` on its own clock (the runner: every half wall second, so a kill -9 loses
     at most that much)."""
 
     def __init__(self, path: str | Path, buffer_bytes: int = 1 << 16) -> None:

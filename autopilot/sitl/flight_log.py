@@ -5,7 +5,7 @@ benchmarks read the columns after an in-process run; with the same seed and no p
 log is identical bit for bit.
 
 **Streaming.** A run with a log directory calls :meth:`FlightLog.open_stream`; from then on
-each :meth:`FlightLog.flush` (the runner calls it every wall second) appends the rows since
+each :meth:`FlightLog.flush` (the runner calls it every 0.5 s of wall time) appends the rows since
 the last flush to ``flight_log.bin`` and drops them from memory. The format is the
 simplest one a crash cannot break: a text header (magic line, then the column names
 comma-separated, padded with spaces to a multiple of 8 bytes) followed by the rows as

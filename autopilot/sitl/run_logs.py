@@ -1,6 +1,6 @@
 """The files a run leaves in its log directory: streamed while it flies, completed at exit.
 
-While the run goes on (:class:`RunLogStream`, flushed by the runner every wall second):
+While the run goes on (:class:`RunLogStream`, flushed by the runner every 0.5 wall s):
 flight_log.bin (the flight log, see autopilot/sitl/flight_log.py), detections.csv (what
 the stack detected, no truth; track ids as at detection time), events.csv (every
 STATUSTEXT the vehicle sent: failsafes, commander events, fires, collisions),

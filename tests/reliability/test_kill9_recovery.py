@@ -2,9 +2,10 @@
 
 The real process flies the benchmark's mission at ``--speedup max`` with a log directory;
 the test listens to its telemetry (``time_boot_ms``: how far the vehicle got) and kills it
-with SIGKILL a few wall seconds in. The logs are flushed every wall second, so the flight
-log must reach within 1 s x speed-up of the last telemetry (x 1.25: the speed-up varies
-on a shared host), the tlog likewise, events/detections/run.json must parse, and
+with SIGKILL a few wall seconds in. The logs are flushed every 0.5 wall s (the promise: at
+least once a wall second), so the flight log must reach within 1 s x speed-up of the last
+telemetry (x 1.25: the speed-up varies on a shared host), the tlog likewise,
+events/detections/run.json must parse, and
 ``hexsitl report`` must draw the flight and say it was cut short.
 """
 
@@ -27,7 +28,7 @@ from autopilot.tools.bench import open_field_scenario, standard_mission
 from tests.integration.vehicle_process import start_vehicle
 
 FLY_WALL_S = 4.0
-FLUSH_WALL_S = 1.0  # runner.LOG_FLUSH_PERIOD_S
+FLUSH_WALL_S = 1.0  # the promise (runner.LOG_FLUSH_PERIOD_S is 0.5)
 SLACK = 1.25  # the speed-up measured over the run is an average: allow it 25 % more
 OUTER_HZ = 50
 ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
