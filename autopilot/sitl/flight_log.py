@@ -261,9 +261,10 @@ def read_stream(path: Path) -> np.ndarray:
     return data[: n * len(COLUMNS)].reshape(n, len(COLUMNS)).astype(float)
 
 
-def load_flight_log(path: Path) -> dict[str, np.ndarray]:
+def load_flight_log(path: Path | str) -> dict[str, np.ndarray]:
     """{column: values} from a saved ``flight_log.npz`` or a streamed ``flight_log.bin``
     (every complete row of a run cut short)."""
+    path = Path(path)
     if path.suffix == ".bin":
         data = read_stream(path)
         return {c: data[:, i] for i, c in enumerate(COLUMNS)}

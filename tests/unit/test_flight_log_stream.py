@@ -68,7 +68,7 @@ def test_a_file_cut_in_the_middle_of_a_row_reads_the_rows_before(tmp_path: Path)
     size = path.stat().st_size
     with path.open("r+b") as f:  # a crash in the middle of the 4th row's write
         f.truncate(size - ROW_BYTES // 2)
-    got = load_flight_log(path)
+    got = load_flight_log(str(path))  # a str as well as a Path (the user guide's example)
     assert got["time_s"].tolist() == [0.1, 100.1, 200.1]
     np.testing.assert_array_equal(got["wind_e_m_s"], [39.1, 139.1, 239.1])
 
