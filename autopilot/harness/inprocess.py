@@ -247,9 +247,7 @@ class InProcessVehicle:
                 if self._error is not None:
                     raise VehicleError(f"the runner failed: {self._error!r}") from self._error
             else:
-                tlog = self.runner.tlog
-                if tlog is not None:
-                    tlog.close()
+                self.runner.close_logs()
                 if self.log_dir is not None:
                     self.vehicle.save_logs(self.log_dir, self.spec.speedup_factor)
         finally:

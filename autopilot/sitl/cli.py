@@ -221,6 +221,11 @@ BENCH_TOOLS: tuple[tuple[str, str, str], ...] = (
         "real-time factor of 10 vehicles with a pymavlink client each; time to full coverage"
         " of the 0.5 km^2 survey with 1, 2 and 4 vehicles",
     ),
+    (
+        "autopilot.tools.bench_soak",
+        "soak",
+        "memory over a long run: the vehicle's RSS every sim-minute with a client attached",
+    ),
 )
 """``hexsitl bench NAME`` benchmarks in their own modules, same contract as TOOLS."""
 

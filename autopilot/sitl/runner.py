@@ -19,6 +19,7 @@ from pathlib import Path
 from autopilot.lib.clock import US_PER_S
 from autopilot.mavlink.tlog import TlogWriter
 from autopilot.sitl.log_store import DirectoryLogStore
+from autopilot.sitl.run_logs import RunLogStream
 from autopilot.sitl.sim_events import EventSchedule, SimEvent
 from autopilot.sitl.transport import LinkAddress, PortInUseError, UdpLink
 from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
@@ -32,8 +33,9 @@ MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between looks at the sockets
 LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
-LOG_FLUSH_PERIOD_US = 1_000_000  # streamed logs reach the OS at least once a wall second
 MAX_DATAGRAM_BYTES = 1200  # frames sent together share a datagram up to this size (MTU-safe)
+LOG_FLUSH_PERIOD_S = 0.5  # wall s between log flushes (at least 1 s asked): a kill -9 loses ~this
+ROWS_WITHOUT_LOG_DIR = 3000  # 60 s of flight log at 50 Hz kept in memory without --log-dir
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,18 +121,50 @@ class Runner:
         vehicle.signing.set_unix_offset_us(self._epoch_unix_us - _wall_us())  # signing clock
         self.tlog: TlogWriter | None = None
         self.events = EventSchedule(options.events, vehicle.config.seed)
+        self.logs: RunLogStream | None = None
+        self._next_flush_s = 0.0
         if options.log_dir is not None:
             options.log_dir.mkdir(parents=True, exist_ok=True)
             self.tlog = TlogWriter(options.log_dir / "flight.tlog")
             vehicle.set_frame_sink(self.frame_sink)
             vehicle.set_log_store(DirectoryLogStore([self.tlog.path], self.tlog.flush))
             vehicle.start_ulog(options.log_dir / "flight.ulg", self._epoch_unix_us)
-        self._next_flush_wall_us = 0
+            self.logs = RunLogStream(vehicle, options.log_dir, options.speedup)
+        else:
+            vehicle.log.retain_rows = ROWS_WITHOUT_LOG_DIR  # nothing reads more: stay flat
 
     def frame_sink(self, frame: bytes) -> None:
         """Every MAVLink frame in and out, stamped on the sim clock from the start epoch."""
         if self.tlog is not None:
             self.tlog.write(self._epoch_unix_us + self.vehicle.now_us, frame)
+
+    def flush_logs(self) -> None:
+        """Put everything logged so far on disk (the tlog, the flight log, detections,
+        events, run.json); without a log dir, trim the in-memory log to its bound."""
+        if self.tlog is not None:
+            self.tlog.flush()
+        if self.vehicle.ulog is not None:
+            self.vehicle.ulog.flush()
+        if self.logs is not None:
+            self.logs.flush()
+        else:
+            self.vehicle.log.flush()
+
+    def close_logs(self) -> None:
+        """Close the streamed logs (tlog, ULog, run logs): before the end-of-run files."""
+        if self.tlog is not None:
+            self.tlog.close()
+        if self.vehicle.ulog is not None:
+            self.vehicle.ulog.close()
+        if self.logs is not None:
+            self.logs.close()
+
+    def _flush_logs_if_due(self) -> None:
+        """flush_logs once every LOG_FLUSH_PERIOD_S of wall time (one clock read when not due)."""
+        t = time.monotonic()
+        if t >= self._next_flush_s:
+            self._next_flush_s = t + LOG_FLUSH_PERIOD_S
+            self.flush_logs()
 
     def stop(self, reason: str) -> None:
         self._stop_reason = reason
@@ -156,9 +190,7 @@ class Runner:
         v = self.vehicle
         wall = _wall_us()
         v.set_wall_time(wall)  # peer timeouts (data link, offboard) advance even in silence
-        if wall >= self._next_flush_wall_us:
-            self._flush_logs()
-            self._next_flush_wall_us = wall + LOG_FLUSH_PERIOD_US
+        self._flush_logs_if_due()  # here: every runner's loop (a fleet's too) passes by
         now = v.now_us
         for i, link in enumerate(self.links):
             inbox = link.inbox
@@ -175,11 +207,6 @@ class Runner:
             wall_due = ep.next_wall_timer_us()
             if ep.wake_us <= now or (wall_due is not None and wall_due <= wall):
                 link.send(datagrams(ep.outgoing(now, wall)))
-
-    def _flush_logs(self) -> None:
-        """Push the streamed logs to the OS, so a crash loses at most the last wall second."""
-        if self.vehicle.ulog is not None:
-            self.vehicle.ulog.flush()
 
     def _mark_flight(self) -> None:
         """Time the flight segment (first arm to the disarm after it) for benchmarks."""
@@ -307,10 +334,7 @@ class Runner:
         link_stats = self.link_stats()  # while the sockets still know their ports
         for link in self.links:
             link.close()
-        if self.tlog is not None:
-            self.tlog.close()
-        if self.vehicle.ulog is not None:
-            self.vehicle.ulog.close()
+        self.close_logs()
         log_dir = self.options.log_dir
         if log_dir is not None:
             self.vehicle.save_logs(log_dir, self.options.speedup)
