@@ -110,6 +110,7 @@ class FakeVehicle:
     signing: MessageSigning = field(default_factory=lambda: MessageSigning(make_params()))
     ulog: None = None
     config: Any = field(default_factory=lambda: SimpleNamespace(seed=1))
+    log: Any = field(default_factory=lambda: SimpleNamespace(retain_rows=0, flush=lambda: None))
 
     @property
     def links(self) -> list[LinkEndpoint]:
