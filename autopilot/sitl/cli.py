@@ -137,6 +137,13 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gcs-local-port", type=int, default=None, help="local port (0 = any)")
     p.add_argument("--no-gcs-link", action="store_true", help="open only the API link")
     p.add_argument(
+        "--bind",
+        default="127.0.0.1",
+        metavar="ADDR",
+        help="local address of the links (default 127.0.0.1: this host only; 0.0.0.0 exposes "
+        "the vehicle to the network, see docs/security.md)",
+    )
+    p.add_argument(
         "--signing-key",
         type=Path,
         default=None,
@@ -364,6 +371,16 @@ def _load_events(path: Path | None) -> tuple[SimEvent, ...]:
         raise ConfigError(f"--events: {exc}") from None
 
 
+def _parse_bind(text: str) -> str:
+    """An IPv4 address to bind the links to (the links are IPv4 UDP sockets)."""
+    import ipaddress
+
+    try:
+        return str(ipaddress.IPv4Address(text))
+    except ValueError:
+        raise ConfigError(f"--bind: {text!r} is not an IPv4 address") from None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from autopilot.sitl.runner import RunOptions, run_blocking
 
@@ -405,6 +422,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         gcs_remote_port=ports["gcs_remote_port"],
         gcs_local_port=ports["gcs_local_port"],
         gcs_link=not args.no_gcs_link,
+        bind_host=_parse_bind(args.bind),
         instance=args.instance,
         events=events,
     )

@@ -46,7 +46,8 @@ class RunOptions:
     exit_after_s: float | None = None
     exit_on_land: bool = False
     log_dir: Path | None = None
-    host: str = "127.0.0.1"
+    host: str = "127.0.0.1"  # where the links send until a peer speaks
+    bind_host: str = "127.0.0.1"  # where they listen: loopback only unless --bind says so
     api_remote_port: int = API_REMOTE_BASE
     api_local_port: int = API_LOCAL_BASE
     gcs_remote_port: int = GCS_REMOTE_PORT
@@ -172,9 +173,9 @@ class Runner:
     async def open_links(self) -> None:
         """Bind every link's port exclusively; on a failure close those already bound."""
         o = self.options
-        addresses = [LinkAddress(o.host, o.api_local_port, o.host, o.api_remote_port)]
+        addresses = [LinkAddress(o.bind_host, o.api_local_port, o.host, o.api_remote_port)]
         if o.gcs_link:
-            addresses.append(LinkAddress(o.host, o.gcs_local_port, o.host, o.gcs_remote_port))
+            addresses.append(LinkAddress(o.bind_host, o.gcs_local_port, o.host, o.gcs_remote_port))
         try:
             for address in addresses:
                 self.links.append(await UdpLink.open(address))

@@ -164,6 +164,13 @@ class UdpLink(asyncio.DatagramProtocol):
             return self.address.local_port
         return int(self._transport.get_extra_info("sockname")[1])
 
+    @property
+    def bound_host(self) -> str:
+        """The address the socket listens on (its sockname), as the kernel reports it."""
+        if self._transport is None:
+            return self.address.local_host
+        return str(self._transport.get_extra_info("sockname")[0])
+
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = transport  # type: ignore[assignment]
 

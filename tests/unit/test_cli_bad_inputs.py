@@ -94,6 +94,8 @@ CASES: list[tuple[str, Callable[[Files], list[str]], list[str]]] = [
     ("log dir in /proc/self", lambda f: [*RUN, "--log-dir", "/proc/self"],
      ["--log-dir", "/proc/self", "cannot write"]),
     ("speedup word", lambda f: ["run", "--speedup", "fast"], ["--speedup", "'fast'"]),
+    ("bind not an address", lambda f: ["run", "--bind", "1.2.3"], ["--bind", "'1.2.3'"]),
+    ("bind a host name", lambda f: ["run", "--bind", "example.org"], ["--bind", "IPv4"]),
     ("speedup NaN", lambda f: ["run", "--speedup", "nan"], ["--speedup", "nan"]),
     ("speedup zero", lambda f: ["run", "--speedup", "0"], ["--speedup", "out of range"]),
     ("speedup negative", lambda f: ["run", "--speedup", "-5"], ["--speedup", "out of range"]),

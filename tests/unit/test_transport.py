@@ -268,3 +268,22 @@ def test_the_link_socket_does_not_share_its_port() -> None:
         return port
 
     assert asyncio.run(bound_port()) > 0
+
+
+def test_links_listen_on_loopback_unless_told_otherwise() -> None:
+    """Only this host reaches a default vehicle; ``--bind`` picks another local address."""
+    assert RunOptions().bind_host == "127.0.0.1"
+
+    async def bound(options: RunOptions) -> list[str]:
+        runner = Runner(cast(Any, FakeVehicle(make_vehicle().endpoint)), options)
+        await runner.open_links()
+        try:
+            return [link.bound_host for link in runner.links]
+        finally:
+            for link in runner.links:
+                link.close()
+
+    opts = RunOptions(api_local_port=0, gcs_local_port=0, quiet=True)
+    assert asyncio.run(bound(opts)) == ["127.0.0.1", "127.0.0.1"]
+    other = RunOptions(api_local_port=0, gcs_link=False, bind_host="127.0.0.2", quiet=True)
+    assert asyncio.run(bound(other)) == ["127.0.0.2"]
