@@ -278,6 +278,11 @@ class Vehicle:
         self.setpoint = self.commander.update(self.estimate, 0, 0.0)
         self.log = FlightLog()
         self.ulog: UlogRecorder | None = None
+        self.text_listeners: list[Callable[[int, str], None]] = []
+        """Called with (severity, text) for every STATUSTEXT the vehicle broadcasts (tools
+        that watch a headless run the way a ground station would)."""
+        self.outbox_listeners: list[Callable[[object], None]] = []
+        """Called with every commander output (ItemReached, StatusText...) as it is handled."""
         """The PX4 ULog of the flight (``start_ulog``), None while not logging."""
         self.ever_airborne = False
         self._auto_start_pending = config.auto_start
@@ -548,6 +553,8 @@ class Vehicle:
 
     def broadcast_statustext(self, severity: int, text: str) -> None:
         self.log.events.append((self.clock.now_us, severity, text))  # events.csv
+        for listener in self.text_listeners:
+            listener(severity, text)
         for link in self.links:
             link.statustext(severity, text)
         if self.ulog is not None:
@@ -555,6 +562,8 @@ class Vehicle:
 
     def _flush_commander_outbox(self) -> None:
         for item in self.commander.drain_outbox():
+            for listener in self.outbox_listeners:
+                listener(item)
             if isinstance(item, StatusText):
                 self.broadcast_statustext(item.severity, item.text)
             elif isinstance(item, ItemReached):

@@ -160,24 +160,17 @@ def _json_safe(row: dict[str, Any]) -> dict[str, Any]:
 def _fly_and_score(run: RunSpec) -> dict[str, Any]:
     from autopilot.msg.commander_events import ItemReached
 
-    v: Any = _build(run)  # Any: two of its methods are wrapped below
+    v = _build(run)
     texts: list[str] = []
     reached: set[int] = set()
-    broadcast = v.broadcast_statustext
-    drain = v.commander.drain_outbox
 
-    def on_text(severity: int, text: str) -> None:
-        texts.append(text)
-        broadcast(severity, text)
+    def on_item(item: object) -> None:
+        if isinstance(item, ItemReached):
+            reached.add(item.seq)
 
-    def on_drain() -> list[Any]:
-        out = drain()
-        reached.update(o.seq for o in out if isinstance(o, ItemReached))
-        return out
-
-    # the ground station's view: what the vehicle hands its links (it reads the attributes)
-    v.broadcast_statustext = on_text
-    v.commander.drain_outbox = on_drain
+    # the ground station's view: what the vehicle hands its links
+    v.text_listeners.append(lambda _severity, text: texts.append(text))
+    v.outbox_listeners.append(on_item)
     events = list(run.events)
     end_us = round(run.max_sim_s * 1e6)
     tick = v.tick

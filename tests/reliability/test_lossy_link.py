@@ -25,7 +25,10 @@ class LossyRelay:
     """Vehicle <-> relay <-> client over loopback, dropping datagrams at random."""
 
     def __init__(self, vehicle_side_port: int, client_port: int, seed: int) -> None:
-        self.rng = np.random.default_rng(seed)
+        # one stream per direction: a direction's i-th datagram meets the same draw however
+        # the two directions interleave in time
+        up, down = np.random.SeedSequence(seed).spawn(2)
+        self.rng = {"up": np.random.default_rng(up), "down": np.random.default_rng(down)}
         self.to_vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.to_vehicle.bind(("127.0.0.1", vehicle_side_port))  # the vehicle sends here
         self.to_client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -48,7 +51,7 @@ class LossyRelay:
         self.to_client.close()
 
     def _keep(self, direction: str) -> bool:
-        if self.rng.random() < LOSS:
+        if self.rng[direction].random() < LOSS:
             self.dropped[direction] += 1
             return False
         self.passed[direction] += 1
@@ -88,8 +91,10 @@ def test_upload_and_download_survive_25_percent_loss_each_way(tmp_path: Path) ->
             # the link really was lossy during the transfers, both ways
             assert relay.dropped["up"] > start["up"] and relay.dropped["down"] > start["down"]
             total = {d: relay.dropped[d] + relay.passed[d] for d in ("up", "down")}
-            for d in ("up", "down"):
-                assert 0.1 < relay.dropped[d] / total[d] < 0.45, (d, relay.dropped, total)
+            for d in ("up", "down"):  # the loss rate within 4 binomial sigmas of 25 %
+                n = total[d]
+                sigma = (LOSS * (1 - LOSS) / n) ** 0.5
+                assert abs(relay.dropped[d] / n - LOSS) < 4 * sigma, (d, relay.dropped, total)
     finally:
         gcs.close()
         assert vp.stop() == 0, vp.console()
