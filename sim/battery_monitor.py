@@ -14,7 +14,7 @@ same calls -> same samples.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -22,10 +22,6 @@ from autopilot.msg.power import BatteryMonitorSample
 from sim.plant import PlantState
 
 _ADC_VOLT_PER_COUNT = 3.3 / 4096.0
-_new = object.__new__
-_SET_T, _SET_V, _SET_A = (
-    getattr(BatteryMonitorSample, f.name).__set__ for f in fields(BatteryMonitorSample)
-)
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,8 +71,4 @@ class BatteryMonitor:
         p = self.params
         v = quantise(s.battery_voltage_v + p.voltage_noise_v * self._buf[i], p.voltage_lsb_v)
         a = quantise(s.battery_current_a + p.current_noise_a * self._buf[i + 1], p.current_lsb_a)
-        out = _new(BatteryMonitorSample)  # without the frozen __init__'s object.__setattr__
-        _SET_T(out, time_us)
-        _SET_V(out, v if v > 0.0 else 0.0)
-        _SET_A(out, a if a > 0.0 else 0.0)
-        return out
+        return BatteryMonitorSample(time_us, v if v > 0.0 else 0.0, a if a > 0.0 else 0.0)

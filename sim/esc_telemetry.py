@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from math import floor
 
 import numpy as np
 
-from autopilot.msg.power import EscStatus
+from autopilot.msg.power import Esc6, EscStatus
 from sim.plant import PlantState
 from sim.vehicle_params import VehicleParams
 
@@ -49,11 +49,6 @@ class EscTelemetryParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"EscTelemetryParams.{name} must be >= 0, got {v!r}")
-
-
-# the frame is built without the frozen __init__'s per-field object.__setattr__ (50 Hz)
-_new = object.__new__
-_SET_T, _SET_RPM, _SET_A = (getattr(EscStatus, f.name).__set__ for f in fields(EscStatus))
 
 
 class EscTelemetry:
@@ -107,7 +102,7 @@ class EscTelemetry:
         d0, d1, d2, d3, d4, d5 = duty
         # written out for the six, rounding with floor(x + 0.5) (a loop, a comprehension or
         # round() cost twice as much); the rare cases are redone one ESC at a time below
-        rpm: tuple[float, ...] = (
+        rpm: Esc6 = (
             floor(w0 * k_rpm + sd_rpm * n0 + 0.5) * lsb_rpm,
             floor(w1 * k_rpm + sd_rpm * n1 + 0.5) * lsb_rpm,
             floor(w2 * k_rpm + sd_rpm * n2 + 0.5) * lsb_rpm,
@@ -115,7 +110,7 @@ class EscTelemetry:
             floor(w4 * k_rpm + sd_rpm * n4 + 0.5) * lsb_rpm,
             floor(w5 * k_rpm + sd_rpm * n5 + 0.5) * lsb_rpm,
         )
-        amps: tuple[float, ...] = (
+        amps: Esc6 = (
             floor(d0 * (d0 * v - kv * w0) * k_amp + sd_amp * m0 + 0.5) * lsb_amp,
             floor(d1 * (d1 * v - kv * w1) * k_amp + sd_amp * m1 + 0.5) * lsb_amp,
             floor(d2 * (d2 * v - kv * w2) * k_amp + sd_amp * m2 + 0.5) * lsb_amp,
@@ -132,11 +127,7 @@ class EscTelemetry:
             or min(amps) < 0.0
         ):
             rpm, amps = self._one_by_one(rotors, duty, v, failed_mask, noise)
-        out = _new(EscStatus)
-        _SET_T(out, time_us)
-        _SET_RPM(out, rpm)
-        _SET_A(out, amps)
-        return out
+        return EscStatus(time_us, rpm, amps)
 
     def _one_by_one(
         self,
@@ -145,7 +136,7 @@ class EscTelemetry:
         v: float,
         failed_mask: int,
         noise: Sequence[float],
-    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    ) -> tuple[Esc6, Esc6]:
         """The frame with the rare cases: a rotor too slow to see (0 rpm), an idle ESC or
         a failed motor (no power: 0 A), a duty above 1 (the ESC saturates), no negative
         readings (no regeneration reported)."""
@@ -162,4 +153,11 @@ class EscTelemetry:
                 d = d if d < 1.0 else 1.0
                 a = floor(d * (d * v - kv * w) * k_amp + sd_amp * noise[N_ESC + k] + 0.5)
                 amps[k] = a * lsb_amp if a > 0 else 0.0
-        return tuple(rpm), tuple(amps)
+        return (rpm[0], rpm[1], rpm[2], rpm[3], rpm[4], rpm[5]), (
+            amps[0],
+            amps[1],
+            amps[2],
+            amps[3],
+            amps[4],
+            amps[5],
+        )

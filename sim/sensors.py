@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -53,12 +53,6 @@ def isa_altitude_m(pressure_pa: float) -> float:
 def isa_temperature_c(alt_amsl_m: float) -> float:
     """ISA air temperature at altitude."""
     return ISA_T0_K - ISA_LAPSE_K_M * alt_amsl_m - 273.15
-
-
-# slot setters: the hot samples are built without the frozen __init__'s per-field
-# object.__setattr__ (~1 us per sample at 250 Hz)
-_new = object.__new__
-_SET_IMU_T, _SET_IMU_A, _SET_IMU_G = (getattr(ImuSample, f.name).__set__ for f in fields(ImuSample))
 
 
 @dataclass(frozen=True, slots=True)
@@ -251,25 +245,19 @@ class SensorSuite:
         w = s.rates_body_rad_s
         ab, gb = self._acc_bias, self._gyr_bias
         ao, go = self._acc_bias_on, self._gyr_bias_on
-        out = _new(ImuSample)
-        _SET_IMU_T(out, time_us)
-        _SET_IMU_A(
-            out,
+        return ImuSample(
+            time_us,
             (
                 a[0] + ao[0] + ab[0] + sa * n1,
                 a[1] + ao[1] + ab[1] + sa * n2,
                 a[2] + ao[2] + ab[2] + sa * n3,
             ),
-        )
-        _SET_IMU_G(
-            out,
             (
                 w[0] + go[0] + gb[0] + sg * n4,
                 w[1] + go[1] + gb[1] + sg * n5,
                 w[2] + go[2] + gb[2] + sg * n6,
             ),
         )
-        return out
 
     def _walk_biases(self) -> None:
         z = self._n_imu.take(6)

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -105,15 +105,6 @@ class EkfStatus:
     gnss_aiding: bool
     gnss_pos_rejections: int
     gnss_resets: int
-
-
-# slot setters of the frozen Estimate: building through them skips the frozen __init__'s
-# object.__setattr__ per field (as autopilot/estimation/estimator.py does)
-_EST_SETTERS = tuple(getattr(Estimate, f.name).__set__ for f in fields(Estimate))
-(_S_T, _S_POS, _S_VEL, _S_Q, _S_ROLL, _S_PITCH, _S_YAW, _S_RATES, _S_ACC, _S_ATT_OK, _S_LOC_OK,
- _S_GLO_OK, _S_GYRO_OK, _S_ACC_OK, _S_MAG_OK, _S_BARO_OK, _S_GPS_OK, _S_EPH,
- _S_EPV) = _EST_SETTERS  # fmt: skip
-_new = object.__new__
 
 
 class Ekf:
@@ -672,25 +663,25 @@ class Ekf:
         to = _SENSOR_TIMEOUT_S * 1e6
         fo = _FUSION_TIMEOUT_S * 1e6
         go = _GNSS_TIMEOUT_S * 1e6
-        # one setter call per field (a loop over zip(setters, values) costs ~2x)
-        est = _new(Estimate)
-        _S_T(est, now)
-        _S_POS(est, pos)
-        _S_VEL(est, vel)
-        _S_Q(est, q)
-        _S_ROLL(est, roll)
-        _S_PITCH(est, pitch)
-        _S_YAW(est, yaw)
-        _S_RATES(est, (g[0] - bg[0], g[1] - bg[1], g[2] - bg[2]))
-        _S_ACC(est, (a[0] - ba[0], a[1] - ba[1], a[2] - ba[2]))
-        _S_ATT_OK(est, att_ok)
-        _S_LOC_OK(est, local_ok)
-        _S_GLO_OK(est, local_ok and epv < pr.valid_epv_m)
-        _S_GYRO_OK(est, self._imu_ok)
-        _S_ACC_OK(est, self._imu_ok)
-        _S_MAG_OK(est, now - self._t_mag <= to and now - self._t_mag_fused <= fo)
-        _S_BARO_OK(est, now - self._t_baro <= to and now - self._t_baro_fused <= fo)
-        _S_GPS_OK(est, now - self._t_good_fix <= go and now - self._t_hpos_fused <= go)
-        _S_EPH(est, eph)
-        _S_EPV(est, epv)
+        est = Estimate(
+            time_us=now,
+            pos_ned_m=pos,
+            vel_ned_m_s=vel,
+            quat_wxyz=q,
+            roll_rad=roll,
+            pitch_rad=pitch,
+            yaw_rad=yaw,
+            rates_body_rad_s=(g[0] - bg[0], g[1] - bg[1], g[2] - bg[2]),
+            accel_body_m_s2=(a[0] - ba[0], a[1] - ba[1], a[2] - ba[2]),
+            attitude_valid=att_ok,
+            local_position_valid=local_ok,
+            global_position_valid=local_ok and epv < pr.valid_epv_m,
+            gyro_healthy=self._imu_ok,
+            accel_healthy=self._imu_ok,
+            mag_healthy=now - self._t_mag <= to and now - self._t_mag_fused <= fo,
+            baro_healthy=now - self._t_baro <= to and now - self._t_baro_fused <= fo,
+            gps_healthy=now - self._t_good_fix <= go and now - self._t_hpos_fused <= go,
+            eph_m=eph,
+            epv_m=epv,
+        )
         return est

@@ -19,28 +19,17 @@ has no wind states), for WIND_COV.
 from __future__ import annotations
 
 import math
-from dataclasses import fields
 
 from autopilot.estimation.ekf import Ekf, EkfStatus
-from autopilot.msg.estimate import Estimate, Quat, Vec3
+from autopilot.msg.estimate import AttitudeRates, Estimate, Quat, Vec3
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 
-# slot setters of the frozen dataclass: building through them skips the frozen __init__'s
-# object.__setattr__ per field
-_SET = {f.name: getattr(Estimate, f.name).__set__ for f in fields(Estimate)}
-_SET_QUAT = _SET["quat_wxyz"]
-_SET_RATES = _SET["rates_body_rad_s"]
-_new = object.__new__
 
-
-def inner_view(quat_wxyz: Quat, rates_body_rad_s: Vec3) -> Estimate:
-    """An Estimate carrying only attitude and body rates, for the inner (attitude + rate)
-    loop, which reads nothing else (ControlCascade.update_inner); reading any other field
-    raises AttributeError. Costs ~0.3 us instead of a full estimate's ~3 us."""
-    e = _new(Estimate)
-    _SET_QUAT(e, quat_wxyz)
-    _SET_RATES(e, rates_body_rad_s)
-    return e
+def inner_view(quat_wxyz: Quat, rates_body_rad_s: Vec3) -> AttitudeRates:
+    """Attitude and body rates only, for the inner (attitude + rate) loop, which reads
+    nothing else (ControlCascade.update_inner); it has no other field. Costs a fraction of
+    a full estimate's ~20 fields."""
+    return AttitudeRates(quat_wxyz, rates_body_rad_s)
 
 
 class NavEstimator:
@@ -88,7 +77,7 @@ class NavEstimator:
         est = self._cached
         return est if est is not None else self.current()
 
-    def inner(self) -> Estimate:
+    def inner(self) -> AttitudeRates:
         """Attitude and rates for the inner loop: the EKF's extrapolated attitude and
         bias-corrected gyro."""
         q, rates = self.ekf.attitude_and_rates()

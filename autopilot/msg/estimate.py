@@ -9,6 +9,16 @@ Quat = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True, slots=True)
+class AttitudeRates:
+    """The part of an estimate the inner (attitude + rate) loop reads, built every fast tick
+    (a full :class:`Estimate` is built at the outer-loop rate only)."""
+
+    quat_wxyz: Quat
+    """Attitude, body -> earth (w, x, y, z)."""
+    rates_body_rad_s: Vec3
+
+
+@dataclass(frozen=True, slots=True)
 class Estimate:
     """The vehicle state as estimated; controllers and telemetry read only this.
 

@@ -118,7 +118,7 @@ def _validate_mission_item(item: MissionItem) -> int:
         r = _check_position(
             item,
             allow_zero=cmd in (NAV_TAKEOFF, NAV_LAND),
-            allow_nan_z=cmd in (NAV_LAND, *PAYLOAD_WITH_POSITION),
+            allow_nan_z=cmd == NAV_LAND or cmd in PAYLOAD_WITH_POSITION,
         )
         if r != ACCEPTED:
             return r

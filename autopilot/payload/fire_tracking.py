@@ -27,7 +27,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Final, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -330,9 +330,11 @@ class FollowOutput:
 
 
 class _Source:
-    NONE = "none"
-    GCS = "gcs"
-    FIRE = "fire"
+    """Where the follow target comes from (the strings ``source`` reports)."""
+
+    NONE: Final = "none"
+    GCS: Final = "gcs"
+    FIRE: Final = "fire"
 
 
 class FollowTargetTask:

@@ -18,12 +18,11 @@ tests and tools that need an estimate without an EKF.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import fields
 
 from autopilot.estimation.ekf import Ekf, EkfStatus
 from autopilot.estimation.estimator import NavEstimator, inner_view
 from autopilot.lib.rotation import euler_from_quat
-from autopilot.msg.estimate import Estimate, Quat, Vec3
+from autopilot.msg.estimate import AttitudeRates, Estimate, Quat, Vec3
 from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 from sim.plant import PlantState
 
@@ -31,14 +30,6 @@ from sim.plant import PlantState
 # 30 % of eph with a 5 s correlation time is what PX4 SITL logs show for a u-blox-like fix.
 _POS_ERR_FRACTION = 0.3
 _DRIFT_PER_TICK = 0.0008  # first-order drift toward the target error (~5 s at 250 Hz)
-
-# slot setters of the frozen dataclass: building through them skips the frozen __init__'s
-# object.__setattr__ per field (~5 us for 19 fields -> ~1.5 us)
-_SET = {f.name: getattr(Estimate, f.name).__set__ for f in fields(Estimate)}
-(_S_T, _S_POS, _S_VEL, _S_Q, _S_ROLL, _S_PITCH, _S_YAW, _S_RATES, _S_ACC, _S_ATT_OK, _S_LOC_OK,
- _S_GLO_OK, _S_GYRO_OK, _S_ACC_OK, _S_MAG_OK, _S_BARO_OK, _S_GPS_OK, _S_EPH,
- _S_EPV) = _SET.values()  # fmt: skip
-_new = object.__new__
 
 
 class TruthAnchoredEstimator:
@@ -138,26 +129,27 @@ class TruthAnchoredEstimator:
         roll, pitch, yaw = euler_from_quat(quat)
         eph = fix.eph_m * _POS_ERR_FRACTION if fix is not None else 99.0
         epv = fix.epv_m * _POS_ERR_FRACTION if fix is not None else 99.0
-        est = _new(Estimate)
-        _S_T(est, time_us)
-        _S_POS(est, self._pos)
-        _S_VEL(est, self._vel)
-        _S_Q(est, quat)
-        _S_ROLL(est, roll)
-        _S_PITCH(est, pitch)
-        _S_YAW(est, yaw)
-        _S_RATES(est, imu.gyro_rad_s)
-        _S_ACC(est, imu.accel_body_m_s2)
-        _S_ATT_OK(est, True)
-        _S_LOC_OK(est, gnss_ok)
-        _S_GLO_OK(est, gnss_ok)
-        _S_GYRO_OK(est, True)
-        _S_ACC_OK(est, True)
-        _S_MAG_OK(est, True)
-        _S_BARO_OK(est, True)
-        _S_GPS_OK(est, gnss_ok)
-        _S_EPH(est, max(eph, 0.01))
-        _S_EPV(est, max(epv, 0.01))
+        est = Estimate(
+            time_us=time_us,
+            pos_ned_m=self._pos,
+            vel_ned_m_s=self._vel,
+            quat_wxyz=quat,
+            roll_rad=roll,
+            pitch_rad=pitch,
+            yaw_rad=yaw,
+            rates_body_rad_s=imu.gyro_rad_s,
+            accel_body_m_s2=imu.accel_body_m_s2,
+            attitude_valid=True,
+            local_position_valid=gnss_ok,
+            global_position_valid=gnss_ok,
+            gyro_healthy=True,
+            accel_healthy=True,
+            mag_healthy=True,
+            baro_healthy=True,
+            gps_healthy=gnss_ok,
+            eph_m=max(eph, 0.01),
+            epv_m=max(epv, 0.01),
+        )
         self._cached = est
         return est
 
@@ -239,7 +231,7 @@ class TruthOverride:
         est = self._latest
         return est if est is not None else self.current()
 
-    def inner(self) -> Estimate:
+    def inner(self) -> AttitudeRates:
         """Truth attitude and the raw gyro, for the inner loop."""
         imu = self._imu
         if imu is None:

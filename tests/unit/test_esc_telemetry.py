@@ -100,7 +100,7 @@ def test_the_failure_detector_names_a_failed_motor_from_esc_frames() -> None:
     from autopilot.control.cascade import ControlCascade
     from autopilot.params.registry import default_store
 
-    fd = MotorFailureDetector(ControlCascade(default_store(), DEFAULT_VEHICLE).geometry)
+    fd = MotorFailureDetector(ControlCascade(default_store()).geometry)
     w = fd.expected_speed_rad_s(0.6, 15.9)
     assert 500.0 < w < 800.0
     e = esc()
@@ -124,7 +124,7 @@ def test_the_frame_check_in_rpm_agrees_with_the_speed_check_in_rad_s() -> None:
     from autopilot.msg.power import EscStatus
     from autopilot.params.registry import default_store
 
-    geom = ControlCascade(default_store(), DEFAULT_VEHICLE).geometry
+    geom = ControlCascade(default_store()).geometry
     a, b = MotorFailureDetector(geom), MotorFailureDetector(geom)
     rng = np.random.default_rng(8)
     declared = 0

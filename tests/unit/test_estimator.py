@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from autopilot.estimation.estimator import inner_view
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
-from autopilot.msg.estimate import Estimate
+from autopilot.msg.estimate import AttitudeRates
 from autopilot.msg.sensors import GnssFix, ImuSample
 from autopilot.sitl.truth_override import TruthAnchoredEstimator
 
@@ -81,7 +81,7 @@ def test_the_estimate_of_a_tick_does_not_see_a_later_fix() -> None:
 def test_inner_view_carries_attitude_and_rates_only() -> None:
     q = quat_from_euler(0.1, 0.2, 0.3)
     v = inner_view(q, (1.0, 2.0, 3.0))
-    assert isinstance(v, Estimate)
+    assert isinstance(v, AttitudeRates)
     assert v.quat_wxyz == q and v.rates_body_rad_s == (1.0, 2.0, 3.0)
     with pytest.raises(AttributeError):
         _ = v.pos_ned_m
