@@ -169,12 +169,12 @@ class SensorFailureState:
         return bool(self.gyro or self.accel or self.mag or self.baro or self.gps)
 
 
-class FailingSensors(SensorSuite):
-    """A :class:`SensorSuite` whose samples pass through the failures in ``state``.
+class FailingSensors:
+    """A :class:`SensorSuite`'s samples passed through the failures in ``state``.
 
     Wraps the healthy suite (which keeps drawing its noise exactly as before, so clearing
-    a failure resumes the same random streams) and is itself a SensorSuite for the
-    vehicle's typing; every other attribute is the wrapped suite's."""
+    a failure resumes the same random streams); a ``SampleSource`` like the suite, and
+    every other attribute is the wrapped suite's."""
 
     def __init__(
         self,
@@ -189,7 +189,6 @@ class FailingSensors(SensorSuite):
         ),
     ) -> None:
         """``last``: the samples delivered before the wrap (what OFF / STUCK hold on to)."""
-        # no super().__init__: all state lives in ``inner`` (see __getattr__)
         self.inner = inner
         self.state = state
         self._rng = rng

@@ -55,7 +55,7 @@ from sim.failures import (
 )
 from sim.gnss_receiver import GnssReceiver
 from sim.plant import PlantState
-from sim.sensors import SensorSuite
+from sim.sensors import SampleSource, SensorSuite
 
 N_MOTORS = 6
 
@@ -153,13 +153,14 @@ class FaultInjector:
         return state
 
     def wrap_sensors(
-        self, suite: SensorSuite, receiver: GnssReceiver, origin: GeoOrigin, last: LastSamples
-    ) -> tuple[SensorSuite, GnssReceiver]:
+        self, suite: SampleSource, receiver: GnssReceiver, origin: GeoOrigin, last: LastSamples
+    ) -> tuple[SampleSource, GnssReceiver]:
         """The suite and receiver with the failing wrappers around them (once: already
         wrapped parts come back as they are, so OFF/STUCK keep the samples delivered before).
 
         ``last``: the samples delivered before the wrap (what OFF / STUCK hold on to)."""
         if not isinstance(suite, FailingSensors):
+            assert isinstance(suite, SensorSuite), "only a healthy suite is wrapped"
             suite = FailingSensors(suite, self.sensors, self._rng, last)
         if not isinstance(receiver, FailingGnss):
             receiver = FailingGnss(receiver, self.sensors, origin, last[3])

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -159,6 +160,17 @@ def _gauss_markov_coeffs(dt_s: float, corr_time_s: float, sigma: float) -> tuple
 
 _BIAS_UPDATE_US = 100_000
 """IMU biases wander over minutes; updating them every 0.1 s is plenty and cheap."""
+
+
+class SampleSource(Protocol):
+    """What the vehicle samples each tick: a :class:`SensorSuite`, or a wrapper around one
+    that passes its samples through injected failures (``sim.failures.FailingSensors``;
+    composed, since a compiled class cannot be subclassed by interpreted code)."""
+
+    def imu(self, s: PlantState, time_us: int) -> ImuSample: ...
+    def baro(self, s: PlantState, time_us: int) -> BaroSample: ...
+    def mag(self, s: PlantState, time_us: int) -> MagSample: ...
+    def gnss(self, s: PlantState, time_us: int) -> GnssFix | None: ...
 
 
 class SensorSuite:

@@ -102,7 +102,7 @@ from sim.collision import Collision, ObstacleContact
 from sim.esc_telemetry import EscTelemetry
 from sim.gnss_receiver import GnssReceiver
 from sim.plant import PlantState, initial_state, stepper
-from sim.sensors import SensorSuite
+from sim.sensors import SampleSource, SensorSuite
 from sim.wind import WindModel, scenario_wind_params
 from sim.world import World
 
@@ -136,7 +136,9 @@ class Vehicle:
         sensor_seed, gnss_seed, wind_seed, fire_seed, camera_seed, battery_seed, esc_seed = (
             config.seed_sequence.spawn(7)
         )
-        self.sensors = SensorSuite(config.sensors, config.home, np.random.default_rng(sensor_seed))
+        self.sensors: SampleSource = SensorSuite(
+            config.sensors, config.home, np.random.default_rng(sensor_seed)
+        )
         scenario = config.run_scenario
         self.world = World(scenario)
         self.obstacle_contact = ObstacleContact(scenario.obstacles, self.world.terrain_height_m)
