@@ -1,37 +1,76 @@
-"""Build hook for the optional C accelerators; all metadata lives in pyproject.toml.
+"""Build hook: the flight stack and the hot simulator modules compiled with mypyc, and the
+EKF's C kernels; all metadata lives in pyproject.toml.
 
-``sim._fastplant`` (the plant step), ``autopilot.estimation._ekfkernels`` (the EKF covariance
-arithmetic) and ``autopilot.control._fastinner`` (attitude + rate loops + mixer) are
-``optional``: without a C compiler or Python headers the build prints a warning and the
-install goes on, and the Python / numpy references run instead.
+The module list is ``autopilot/lib/accel_modules.py`` (the accelerator switch checks the same
+list at run time). Everything is optional: without a C compiler (or with
+``HEXSITL_PURE_PYTHON=1`` at build time) nothing is compiled and the same sources run
+interpreted, with one warning line at start-up. Modules are compiled one extension each
+(``separate=True``) so setuptools can build them in parallel (``[build_ext] parallel`` in
+setup.cfg).
 """
 
+import os
+import runpy
 import sys
+from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 
-# no fused multiply-add: the C plant must round exactly like the Python reference
+ROOT = Path(__file__).resolve().parent
+# no fused multiply-add: compiled arithmetic must round exactly like the interpreter's
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 
-setup(
-    ext_modules=[
-        Extension(
-            "sim._fastplant",
-            sources=["sim/_fastplant.c"],
-            extra_compile_args=_FLAGS,
-            optional=True,
-        ),
+
+def _sources() -> list[str]:
+    lists = runpy.run_path(str(ROOT / "autopilot" / "lib" / "accel_modules.py"))
+    out: set[str] = set(lists["COMPILED_FILES"])
+    for pkg in lists["COMPILED_PACKAGES"]:
+        out.update(p.relative_to(ROOT).as_posix() for p in (ROOT / pkg).glob("*.py"))
+    out.difference_update(lists["EXCLUDED"])
+    return sorted(p for p in out if not p.endswith("__init__.py"))
+
+
+class _OptionalBuildExt(build_ext):
+    """build_ext that warns and goes on when a module does not compile (no compiler)."""
+
+    def run(self) -> None:
+        try:
+            super().run()
+        except Exception as exc:  # noqa: BLE001 - any build failure leaves pure Python
+            print(f"hexsitl: warning: compiled modules not built ({exc})", file=sys.stderr)
+
+    def build_extension(self, ext: Extension) -> None:
+        try:
+            super().build_extension(ext)
+        except Exception as exc:  # noqa: BLE001
+            print(f"hexsitl: warning: {ext.name} not compiled ({exc})", file=sys.stderr)
+
+
+def _extensions() -> list[Extension]:
+    kernels = [
         Extension(
             "autopilot.estimation._ekfkernels",
             sources=["autopilot/estimation/_ekfkernels.c"],
             extra_compile_args=_FLAGS,
             optional=True,
-        ),
-        Extension(
-            "autopilot.control._fastinner",
-            sources=["autopilot/control/_fastinner.c"],
-            extra_compile_args=_FLAGS,
-            optional=True,
-        ),
+        )
     ]
-)
+    if os.environ.get("HEXSITL_PURE_PYTHON") == "1":
+        return kernels
+    try:
+        from mypyc.build import mypycify
+    except ImportError as exc:
+        print(f"hexsitl: warning: mypyc missing ({exc}); building pure Python", file=sys.stderr)
+        return kernels
+    mods = mypycify(
+        ["--config-file", str(ROOT / "pyproject.toml"), *_sources()],
+        opt_level="2",
+        separate=os.environ.get("X_SEP", "1") == "1",
+    )
+    for m in mods:
+        m.extra_compile_args = [*m.extra_compile_args, *_FLAGS]
+    return [*kernels, *mods]
+
+
+setup(ext_modules=_extensions(), cmdclass={"build_ext": _OptionalBuildExt})

@@ -12,30 +12,25 @@
 4. the rigid body advanced by one RK4 step using those rotor inputs (``sim.rigid_body``);
 5. ground contact (``sim.ground``) and the charge drawn (Simpson's rule over the step).
 
-Cost (CPython 3.11, plain floats, no numpy): ~24 us per airborne step, ~13 us resting on
-the ground, so 250 Hz costs ~0.6 % of real time. The math is written out inline for that.
-The optional C accelerator (sim/_fastplant.c, built by setup.py when a compiler is there)
-is a line-by-line transcription of :func:`step_python` and takes ~1 us.
+Cost (CPython 3.11, plain floats, no numpy): ~24 us per airborne step interpreted, ~13 us
+resting on the ground; the math is written out inline for that. The build compiles this
+one source with mypyc (setup.py), which makes it a few times faster with the same bits.
 """
 
 from __future__ import annotations
 
 import math
-from array import array
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
-from functools import partial
+from dataclasses import dataclass
 
-from autopilot.lib.accelerators import unavailable
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
-from sim.battery import OCV_SHAPE, open_circuit_voltage_v
+from sim.battery import open_circuit_voltage_v
 from sim.ground import resting_quat, thrust_lifts_off, touchdown_rates_rad_s
 from sim.rigid_body import BodyConstants, body_constants, rk4_step
 from sim.rotors import motor_ode_coefficients
 from sim.vehicle_params import GRAVITY_M_S2, VehicleParams
 
 __all__ = [
-    "ACCELERATED",
     "PlantState",
     "Stepper",
     "euler_from_quat",
@@ -76,7 +71,7 @@ class PlantState:
 class _Constants:
     """Everything ``step`` needs from a VehicleParams, precomputed once per object."""
 
-    __slots__ = ("body", "motor", "packed", "rotor", "vehicle")
+    __slots__ = ("body", "motor", "rotor", "vehicle")
 
     def __init__(self, p: VehicleParams) -> None:
         self.vehicle = p
@@ -95,56 +90,9 @@ class _Constants:
             1.0 / p.mass_kg,
             p.drag_lin_n_s_m / p.mass_kg,
         )
-        bp = p.battery
-        # the same numbers as native doubles, in the order sim/_fastplant.c reads them
-        self.packed = array(
-            "d",
-            (
-                *self.motor,
-                *self.rotor,
-                *self.body,
-                float(bp.cells),
-                bp.cell_empty_v,
-                bp.cell_full_v,
-                bp.capacity_ah,
-                *OCV_SHAPE,
-                GRAVITY_M_S2,
-            ),
-        ).tobytes()
 
 
 _CACHE: dict[int, _Constants] = {}
-
-_SETTERS = tuple(getattr(PlantState, f.name).__set__ for f in fields(PlantState))
-_S0, _S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = _SETTERS
-
-
-def _new_state(
-    pos: Vec3,
-    vel: Vec3,
-    quat: tuple[float, float, float, float],
-    rates: Vec3,
-    rotors: Rotors6,
-    charge: float,
-    on_ground: bool,
-    accel: Vec3,
-    volts: float,
-    amps: float,
-) -> PlantState:
-    """PlantState(...) without the frozen-dataclass __init__ (which goes through
-    object.__setattr__ per field and costs 2.7 us; the slot setters cost 1.3 us)."""
-    o = object.__new__(PlantState)
-    _S0(o, pos)
-    _S1(o, vel)
-    _S2(o, quat)
-    _S3(o, rates)
-    _S4(o, rotors)
-    _S5(o, charge)
-    _S6(o, on_ground)
-    _S7(o, accel)
-    _S8(o, volts)
-    _S9(o, amps)
-    return o
 
 
 def _constants(p: VehicleParams) -> _Constants:
@@ -179,21 +127,6 @@ Stepper = Callable[[PlantState, Sequence[float], float, Vec3, int, float], Plant
 """``f(state, duty, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)``: :func:`step`
 with the vehicle parameters bound (see :func:`stepper`)."""
 
-try:
-    from sim import _fastplant  # type: ignore[attr-defined]
-except ImportError as exc:  # no compiler at install time: the Python code below does the work
-    _fastplant = None
-    unavailable("sim._fastplant", f"not built: {exc}")
-else:
-    _fastplant.bind(PlantState)
-    if len(_Constants(VehicleParams()).packed) != _fastplant.N_CONSTS * 8:
-        _fastplant = None  # a stale build of the accelerator: never trust its layout
-        unavailable("sim._fastplant", "constants layout differs from the Python")
-
-ACCELERATED: bool = _fastplant is not None
-"""True when ``step`` runs the C accelerator (sim/_fastplant.c), a transcription of
-:func:`step_python` that agrees with it bit for bit (tests/unit/test_fastplant.py)."""
-
 
 def step(
     s: PlantState,
@@ -207,21 +140,13 @@ def step(
     """Advance the plant by ``dt_s`` with six ESC duty cycles (rotor 1..6).
 
     Duties are clipped to [0, 1] (NaN -> 0); bit i-1 of ``failed_motor_mask`` fails rotor i
-    (duty forced to 0). Runs the C accelerator when it is built (~1 us instead of ~25 us),
-    else :func:`step_python`; both give the same result."""
-    k = _CACHE.get(id(p))
-    if k is None or k.vehicle is not p:
-        k = _constants(p)
-    if _fastplant is not None:
-        return _fastplant.step(k.packed, s, duty, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)
+    (duty forced to 0)."""
     return step_python(s, duty, p, dt_s, wind_ned_m_s, failed_motor_mask, ground_d_m)
 
 
-def stepper(p: VehicleParams, accelerated: bool = True) -> Stepper:
-    """:func:`step` for one parameter set, with the per-call constant lookup bound away
-    (the vehicle's tick calls it 250 times per simulated second)."""
-    if accelerated and _fastplant is not None:
-        return partial(_fastplant.step, _constants(p).packed)
+def stepper(p: VehicleParams) -> Stepper:
+    """:func:`step` for one parameter set (the vehicle's tick calls it 250 times per
+    simulated second)."""
 
     def py_step(
         s: PlantState,
@@ -450,6 +375,6 @@ def step_python(
     mean_do = (sum_do + 4.0 * sum_do_h + sum_do_e) / 6.0
     charge = s.charge_used_c + (vb * sum_d2 - kv * mean_do) * inv_rm * h
 
-    return _new_state(
+    return PlantState(
         pos, vel, quat, rates, (e1, e2, e3, e4, e5, e6), charge, on_ground, accel, vb, i_bat
     )

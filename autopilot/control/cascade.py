@@ -6,10 +6,8 @@ closes attitude and body-rate loops and mixes to six ESC duties at the measured 
 voltage. IDLE gives all-zero duties while disarmed and MOT_SPIN_ARM while armed.
 Gains are re-read whenever a parameter changes.
 
-The inner loop runs the optional C accelerator (autopilot/control/_fastinner.c, built by
-setup.py when a compiler is there) when it is built: a transcription of the Python
-controllers that reads and writes their state in place and agrees with them bit for bit
-(tests/unit/test_fastinner.py). The Python code stays the reference.
+The build compiles this module and the controllers with mypyc (setup.py): one source,
+the same bits compiled and interpreted (tests/unit/test_compiled_equivalence.py).
 """
 
 from __future__ import annotations
@@ -24,9 +22,7 @@ from autopilot.control.gains import Gains
 from autopilot.control.mixer import Duties6, Mixer
 from autopilot.control.position_control import PositionController
 from autopilot.control.rate_control import RateController
-from autopilot.estimation.estimator import inner_view
-from autopilot.lib.accelerators import unavailable
-from autopilot.msg.estimate import Estimate
+from autopilot.msg.estimate import AttitudeRates, Estimate
 from autopilot.msg.setpoint import ControlMode, Setpoint
 from autopilot.params.registry import ParamStore
 
@@ -37,18 +33,6 @@ _IDLE = ControlMode.IDLE
 _RATES = ControlMode.RATES
 _GAIN_NAMES = frozenset(p.name for p in GAIN_PARAMS) | {"MPC_THR_HOVER"}
 
-try:
-    from autopilot.control import _fastinner  # type: ignore[attr-defined]
-except ImportError as exc:  # no compiler at install time: the Python controllers do the work
-    _fastinner = None
-    unavailable("autopilot.control._fastinner", f"not built: {exc}")
-else:
-    try:
-        _fastinner.bind(AttitudeController, RateController, Mixer)
-    except (TypeError, AttributeError) as exc:
-        _fastinner = None  # a stale build: the controllers' slots are no longer its layout
-        unavailable("autopilot.control._fastinner", f"layout probe failed: {exc}")
-
 
 class ControlCascade:
     """Position -> velocity -> attitude -> rate -> mixer, with PX4 parameters.
@@ -56,7 +40,7 @@ class ControlCascade:
     Everything it knows of the airframe comes from ``params`` (CA_* rotors, HX_* motor model
     and drag, MPC_THR_HOVER; see ``autopilot.control.airframe_params``), never the plant."""
 
-    def __init__(self, params: ParamStore, accelerated: bool = True) -> None:
+    def __init__(self, params: ParamStore) -> None:
         self._params = params
         self._gains = Gains.from_store(params)
         g = self._gains
@@ -78,7 +62,6 @@ class ControlCascade:
         self._rates_sp: Vec3 = (0.0, 0.0, 0.0)
         self._torque: Vec3 = (0.0, 0.0, 0.0)
         self._duties: Duties6 = _ZERO6
-        self._fast = _fastinner if accelerated else None
         params.on_change(self._on_param)
 
     # --- parameters ---------------------------------------------------------------------
@@ -147,16 +130,6 @@ class ControlCascade:
     def gains(self) -> Gains:
         return self._gains
 
-    @property
-    def accelerated(self) -> bool:
-        """True when ``update_inner`` runs the C accelerator (both paths share the state, so
-        this may be switched at any tick; setting True is a no-op where it is not built)."""
-        return self._fast is not None
-
-    @accelerated.setter
-    def accelerated(self, on: bool) -> None:
-        self._fast = _fastinner if on and ACCELERATED else None
-
     # --- loops --------------------------------------------------------------------------
     def reset(self) -> None:
         """Clear every integrator and filter (on arming and at takeoff)."""
@@ -200,7 +173,9 @@ class ControlCascade:
             self._yaw_rate_ff = 0.0
             self._rates_sp = (0.0, 0.0, 0.0)
 
-    def update_inner(self, est: Estimate, battery_voltage_v: float, dt_s: float) -> Duties6:
+    def update_inner(
+        self, est: Estimate | AttitudeRates, battery_voltage_v: float, dt_s: float
+    ) -> Duties6:
         """Attitude + rate loops and the mixer, ~250 Hz -> six duties in [0, 1]."""
         mode = self._mode
         if mode is _IDLE:
@@ -211,26 +186,6 @@ class ControlCascade:
                 self._duties = (d, d, d, d, d, d)
             else:
                 self._duties = _ZERO6
-            return self._duties
-        fast = self._fast
-        if fast is not None:  # the same arithmetic in C, on the same controller state
-            self._rates_sp, self._torque, self._duties = fast.inner(
-                self.attitude,
-                self.rate,
-                self.mixer,
-                est.quat_wxyz,
-                self._q_sp,
-                self._yaw_rate_ff,
-                est.rates_body_rad_s,
-                self._rates_sp,
-                mode is not _RATES,
-                dt_s,
-                self._thrust,
-                self._thrust_max_n,
-                self._tref,
-                battery_voltage_v,
-                self.failed_motor_mask,
-            )
             return self._duties
         if mode is not _RATES:
             self._rates_sp = self.attitude.update(est.quat_wxyz, self._q_sp, self._yaw_rate_ff)
@@ -301,35 +256,3 @@ class ControlCascade:
 
 def _clamp01(v: float) -> float:
     return 0.0 if not v > 0.0 else (1.0 if v > 1.0 else v)
-
-
-def _probe_agrees() -> bool:
-    """Stale-build guard: a few inner steps (plain, saturated, one motor failed, RATES mode)
-    through C and Python must give the same bits, else the build is not this source's."""
-    from autopilot.control.gains import control_store
-
-    runs: list[list[str]] = []
-    for accelerated in (True, False):
-        c = ControlCascade(control_store(), accelerated=accelerated)
-        out: list[str] = []
-        q = (0.9, 0.1, -0.3, 0.2)
-        for k, (thrust, mask) in enumerate(((0.5, 0), (0.98, 0), (0.05, 2), (0.7, 0))):
-            mode = ControlMode.RATES if k == 3 else ControlMode.ATTITUDE
-            sp = Setpoint(mode, quat_wxyz=q, rates_body_rad_s=(2.0, -1.0, 0.5), thrust=thrust)
-            c.update_outer(inner_view((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), sp, 0.02)
-            c.failed_motor_mask = mask
-            for _ in range(3):
-                est = inner_view((0.99, 0.05, 0.02, -0.1), (0.3, -0.2, 0.1))
-                d = c.update_inner(est, 15.5, 0.004)
-                out += [x.hex() for x in (*d, *c.torque_target, *c.rates_target)]
-            out += [x.hex() for x in (*c.rate.integrals, c.mixer.rp_scale, c.mixer.yaw_scale)]
-        runs.append(out)
-    return runs[0] == runs[1]
-
-
-if _fastinner is not None and not _probe_agrees():
-    _fastinner = None  # the Python reference changed since this accelerator was built
-
-ACCELERATED: bool = _fastinner is not None
-"""True when ``update_inner`` runs the C accelerator (autopilot/control/_fastinner.c), a
-transcription of the Python controllers that agrees with them bit for bit."""

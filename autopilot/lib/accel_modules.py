@@ -1,0 +1,46 @@
+"""Which modules the build compiles with mypyc, and the C kernels: one list for setup.py and
+for the accelerator switch (``autopilot.lib.accelerators``), so CI can prove each is built.
+
+Read by setup.py with ``runpy`` (no package import at build time), so it imports nothing.
+Whole packages are listed by directory; ``EXCLUDED`` names the files of those packages that
+stay interpreted (the accelerator switch itself, which must run before it can check).
+"""
+
+from __future__ import annotations
+
+COMPILED_PACKAGES: tuple[str, ...] = (
+    "autopilot/msg",
+    "autopilot/lib",
+    "autopilot/params",
+    "autopilot/estimation",
+    "autopilot/control",
+    "autopilot/commander",
+    "autopilot/navigation",
+    "autopilot/payload",
+    "autopilot/mavlink/telemetry",
+)
+"""Every ``*.py`` but ``__init__.py`` in these directories is compiled."""
+
+COMPILED_FILES: tuple[str, ...] = (
+    "autopilot/sitl/telemetry_adapter.py",
+    "sim/battery.py",
+    "sim/battery_monitor.py",
+    "sim/esc_telemetry.py",
+    "sim/ground.py",
+    "sim/plant.py",
+    "sim/rigid_body.py",
+    "sim/rotors.py",
+    "sim/sensors.py",
+    "sim/vehicle_params.py",
+    "sim/wind.py",
+)
+"""The hot parts of ``sim`` (called every tick) and the runner's per-tick telemetry view."""
+
+EXCLUDED: tuple[str, ...] = (
+    "autopilot/lib/accelerators.py",
+    "autopilot/lib/accel_modules.py",
+)
+
+C_KERNELS: tuple[str, ...] = ("autopilot.estimation._ekfkernels",)
+"""Hand-written C kernels (each the one implementation of its numeric kernel, with a numpy
+reference test)."""
