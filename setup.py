@@ -37,13 +37,13 @@ class _OptionalBuildExt(build_ext):
     def run(self) -> None:
         try:
             super().run()
-        except Exception as exc:  # noqa: BLE001 - any build failure leaves pure Python
+        except Exception as exc:  # any build failure leaves pure Python
             print(f"hexsitl: warning: compiled modules not built ({exc})", file=sys.stderr)
 
     def build_extension(self, ext: Extension) -> None:
         try:
             super().build_extension(ext)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             print(f"hexsitl: warning: {ext.name} not compiled ({exc})", file=sys.stderr)
 
 
@@ -64,9 +64,11 @@ def _extensions() -> list[Extension]:
         print(f"hexsitl: warning: mypyc missing ({exc}); building pure Python", file=sys.stderr)
         return kernels
     mods = mypycify(
-        ["--config-file", str(ROOT / "pyproject.toml"), *_sources()],
+        # no incremental cache: mypyc (2.4, separate=True) then loses attribute layouts of
+        # classes of other modules and crashes; unchanged C files are not recompiled anyway
+        ["--config-file", str(ROOT / "pyproject.toml"), "--cache-dir", os.devnull, *_sources()],
         opt_level="2",
-        separate=os.environ.get("X_SEP", "1") == "1",
+        separate=True,
     )
     for m in mods:
         m.extra_compile_args = [*m.extra_compile_args, *_FLAGS]

@@ -33,8 +33,10 @@ COMPILED_FILES: tuple[str, ...] = (
     "sim/sensors.py",
     "sim/vehicle_params.py",
     "sim/wind.py",
+    "sim/world.py",
 )
-"""The hot parts of ``sim`` (called every tick) and the runner's per-tick telemetry view."""
+"""The hot parts of ``sim`` (called every tick; ``world`` also because its World extends the
+compiled ObstacleField) and the runner's per-tick telemetry view."""
 
 EXCLUDED: tuple[str, ...] = (
     "autopilot/lib/accelerators.py",
