@@ -18,6 +18,7 @@ and flown rerouted. A fence stored later re-checks the mission in flight.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from autopilot.lib.geodesy import GeoOrigin
@@ -30,6 +31,8 @@ from autopilot.params.registry import ParamStore
 
 Vec3 = tuple[float, float, float]
 Items = tuple[MissionItem, ...]
+Rerouter = Callable[..., Items]
+"""``planner.reroute_mission``'s signature: (items, zones, origin, *, margin_m, launch_ne, ...)."""
 
 
 class MissionRefused(Exception):
@@ -80,7 +83,11 @@ class MissionManager:
         params: ParamStore,
         map_zones: tuple[Zone, ...],
         obstacles: tuple[MapObstacle, ...] = (),
+        reroute: Rerouter | None = None,
     ) -> None:
+        """``reroute``: the detour planner (default ``planner.reroute_mission``, imported on
+        first use); a test passes its own to watch the calls."""
+        self._reroute = reroute
         self.home = home
         self.obstacles = obstacles
         """The map's obstacles: a leg below a top is refused, or rerouted round it."""
@@ -195,7 +202,7 @@ class MissionManager:
         margin = route_margin_m(self._eph_m, p.get("PLN_MARGIN_M"), p.get("PLN_EPH_K"))
         around = zones + obstacle_zones_for(fc, obstacles)  # the blocking obstacles too
         try:
-            routed = reroute_mission(
+            routed = (self._reroute or reroute_mission)(
                 items, around, self.home, margin_m=margin, launch_ne=(h[0], h[1])
             )
         except NoRouteError as exc:

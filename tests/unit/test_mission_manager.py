@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 
-import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 from shapely.geometry import LineString, Point
 
@@ -23,6 +22,7 @@ from autopilot.navigation.mission_manager import (
     FlyMission,
     MissionManager,
     MissionOutput,
+    Rerouter,
     ZonesChanged,
 )
 from autopilot.navigation.planner import DETOUR_ACCEPT_M, mission_path_ne
@@ -49,10 +49,12 @@ CLEAR = mission((50.0, 0.0))
 CROSSING = mission((-100.0, 100.0), (-400.0, 400.0))  # item 1 -> 2 through the helipad
 
 
-def manager(reroute: bool = False, zones: tuple[Zone, ...] = (HELIPAD,)) -> MissionManager:
+def manager(
+    reroute: bool = False, zones: tuple[Zone, ...] = (HELIPAD,), planner_fn: Rerouter | None = None
+) -> MissionManager:
     p = default_store()
     p.set("PLN_REROUTE", 1 if reroute else 0)
-    m = MissionManager(ORIGIN, p, zones)
+    m = MissionManager(ORIGIN, p, zones, reroute=planner_fn)
     m.observe((0.0, 0.0, 0.0), 0.0)
     return m
 
@@ -79,9 +81,7 @@ def test_a_refused_upload_keeps_the_old_mission() -> None:
     assert m.uploaded is CLEAR
 
 
-def test_with_rerouting_the_upload_is_flown_around_the_zone_and_planned_once(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+def test_with_rerouting_the_upload_is_flown_around_the_zone_and_planned_once() -> None:
     calls = []
     real = planner.reroute_mission
 
@@ -89,8 +89,7 @@ def test_with_rerouting_the_upload_is_flown_around_the_zone_and_planned_once(
         calls.append(1)
         return real(*a, **kw)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(planner, "reroute_mission", counted)
-    m = manager(reroute=True)
+    m = manager(reroute=True, planner_fn=counted)  # injected: compiled calls are not patchable
     res, text, out = upload(m, CROSSING)
     assert (res, text) == (0, "")
     fly, note = out
