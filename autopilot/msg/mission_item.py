@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 MISSION_TYPE_MISSION = 0
@@ -27,6 +28,24 @@ class MissionItem:
     z: float
     mission_type: int = MISSION_TYPE_MISSION
 
+    def _key(self) -> tuple[int | float | None, ...]:
+        """The fields, NaN as None: NaN params ("unset", e.g. param4 yaw) compare equal."""
+        return (
+            self.seq, self.frame, self.command, self.current, self.autocontinue,
+            _nan_none(self.param1), _nan_none(self.param2), _nan_none(self.param3),
+            _nan_none(self.param4), self.x, self.y, _nan_none(self.z), self.mission_type,
+        )  # fmt: skip
+
+    def __eq__(self, other: object) -> bool:
+        # explicit: the generated field comparison made two copies of an item with a NaN
+        # param equal only while they shared the NaN object (interpreted), never compiled
+        if not isinstance(other, MissionItem):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
     @property
     def lat_deg(self) -> float:
         return self.x * 1e-7
@@ -34,3 +53,7 @@ class MissionItem:
     @property
     def lon_deg(self) -> float:
         return self.y * 1e-7
+
+
+def _nan_none(v: float) -> float | None:
+    return None if math.isnan(v) else v
