@@ -32,10 +32,20 @@ def _sources() -> list[str]:
 
 
 class _OptionalBuildExt(build_ext):
-    """build_ext that warns and goes on when a module does not compile (no compiler)."""
+    """build_ext that warns and goes on when a module does not compile (no compiler).
+
+    The mypyc extensions are generated here, when a build really runs: pip also executes
+    setup.py to read metadata and build requirements, and mypyc's type check and C
+    generation (~15 s) would run each time. Extensions build on every core."""
+
+    def finalize_options(self) -> None:
+        super().finalize_options()
+        if not self.parallel:
+            self.parallel = os.cpu_count() or 1
 
     def run(self) -> None:
         try:
+            self.extensions = [*self.extensions, *_mypyc_extensions()]
             super().run()
         except Exception as exc:  # any build failure leaves pure Python
             print(f"hexsitl: warning: compiled modules not built ({exc})", file=sys.stderr)
@@ -47,22 +57,25 @@ class _OptionalBuildExt(build_ext):
             print(f"hexsitl: warning: {ext.name} not compiled ({exc})", file=sys.stderr)
 
 
-def _extensions() -> list[Extension]:
-    kernels = [
-        Extension(
-            "autopilot.estimation._ekfkernels",
-            sources=["autopilot/estimation/_ekfkernels.c"],
-            extra_compile_args=_FLAGS,
-            optional=True,
-        )
-    ]
+KERNELS = [
+    Extension(
+        "autopilot.estimation._ekfkernels",
+        sources=["autopilot/estimation/_ekfkernels.c"],
+        extra_compile_args=_FLAGS,
+        optional=True,
+    )
+]
+"""The C kernels: declared up front, so setuptools knows the package has extensions."""
+
+
+def _mypyc_extensions() -> list[Extension]:
     if os.environ.get("HEXSITL_PURE_PYTHON") == "1":
-        return kernels
+        return []
     try:
         from mypyc.build import mypycify
     except ImportError as exc:
         print(f"hexsitl: warning: mypyc missing ({exc}); building pure Python", file=sys.stderr)
-        return kernels
+        return []
     mods = mypycify(
         # no incremental cache: mypyc (2.4, separate=True) then loses attribute layouts of
         # classes of other modules and crashes; unchanged C files are not recompiled anyway
@@ -72,7 +85,7 @@ def _extensions() -> list[Extension]:
     )
     for m in mods:
         m.extra_compile_args = [*m.extra_compile_args, *_FLAGS]
-    return [*kernels, *mods]
+    return list(mods)
 
 
-setup(ext_modules=_extensions(), cmdclass={"build_ext": _OptionalBuildExt})
+setup(ext_modules=KERNELS, cmdclass={"build_ext": _OptionalBuildExt})
