@@ -39,13 +39,14 @@ class _OptionalBuildExt(build_ext):
     generation (~15 s) would run each time. Extensions build on every core."""
 
     def finalize_options(self) -> None:
+        if self.distribution.ext_modules == KERNELS:  # once, when a build is being set up
+            self.distribution.ext_modules = [*KERNELS, *_mypyc_extensions()]
         super().finalize_options()
         if not self.parallel:
             self.parallel = os.cpu_count() or 1
 
     def run(self) -> None:
         try:
-            self.extensions = [*self.extensions, *_mypyc_extensions()]
             super().run()
         except Exception as exc:  # any build failure leaves pure Python
             print(f"hexsitl: warning: compiled modules not built ({exc})", file=sys.stderr)
@@ -76,6 +77,7 @@ def _mypyc_extensions() -> list[Extension]:
     except ImportError as exc:
         print(f"hexsitl: warning: mypyc missing ({exc}); building pure Python", file=sys.stderr)
         return []
+    print("hexsitl: compiling the flight stack with mypyc", file=sys.stderr)
     mods = mypycify(
         # no incremental cache: mypyc (2.4, separate=True) then loses attribute layouts of
         # classes of other modules and crashes; unchanged C files are not recompiled anyway
@@ -88,4 +90,4 @@ def _mypyc_extensions() -> list[Extension]:
     return list(mods)
 
 
-setup(ext_modules=KERNELS, cmdclass={"build_ext": _OptionalBuildExt})
+setup(ext_modules=list(KERNELS), cmdclass={"build_ext": _OptionalBuildExt})
