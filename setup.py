@@ -39,7 +39,8 @@ class _OptionalBuildExt(build_ext):
     generation (~15 s) would run each time. Extensions build on every core."""
 
     def finalize_options(self) -> None:
-        if self.distribution.ext_modules == KERNELS:  # once, when a build is being set up
+        building = not METADATA_ONLY and self.distribution.ext_modules == KERNELS
+        if building:  # once, when a build is being set up
             self.distribution.ext_modules = [*KERNELS, *_mypyc_extensions()]
         super().finalize_options()
         if not self.parallel:
@@ -57,6 +58,9 @@ class _OptionalBuildExt(build_ext):
         except Exception as exc:
             print(f"hexsitl: warning: {ext.name} not compiled ({exc})", file=sys.stderr)
 
+
+METADATA_ONLY = bool({"egg_info", "dist_info", "sdist"} & set(sys.argv[1:]))
+"""pip runs setup.py for build requirements and metadata too: mypyc is not needed then."""
 
 KERNELS = [
     Extension(
