@@ -179,13 +179,7 @@ class MessageSigning:
 
     def install(self, key: bytes | None, timestamp: int = 0) -> None:
         """Set (or with None clear) the key; the timestamp only moves forward."""
-        if key is not None and len(key) != KEY_LEN:
-            raise ValueError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
-        self._key = key
-        self._keyed = hashlib.sha256(key) if key is not None else None
-        self._ts = max(self._ts, timestamp)
-        self._reserved = 0
-        self._streams.clear()  # streams proved the old key, not this one
+        self.restore(key, timestamp)
         if self.on_key_change is not None:
             self.on_key_change(key, self._ts)
 
@@ -198,7 +192,7 @@ class MessageSigning:
         self._keyed = hashlib.sha256(key) if key is not None else None
         self._ts = max(self._ts, timestamp)
         self._reserved = 0
-        self._streams.clear()
+        self._streams.clear()  # streams proved the old key, not this one
 
     def setup_signing(self, msg: mavlink2.MAVLink_message, verdict: Verdict) -> tuple[bool, str]:
         """Handle SETUP_SIGNING: (accepted, text for a STATUSTEXT).

@@ -15,9 +15,6 @@ keeps its own links, tlog and log folder ``vehicle<k+1>/`` (one :class:`Runner` 
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import signal
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import replace
@@ -32,9 +29,9 @@ from autopilot.sitl.runner import (
     Runner,
     RunOptions,
     RunResult,
+    run_until_stopped,
 )
 from autopilot.sitl.shared_world import SharedWorld
-from autopilot.sitl.transport import PortInUseError
 from autopilot.sitl.vehicle import Vehicle
 from autopilot.sitl.vehicle_config import FAST_DT_S, FAST_DT_US, VehicleConfig
 
@@ -237,24 +234,7 @@ class FleetRunner:
 
 def run_fleet_blocking(fleet: Fleet, options: RunOptions) -> list[RunResult]:
     """Run until an end condition or SIGINT/SIGTERM, then write every vehicle's logs."""
-    runner = FleetRunner(fleet, options)
-
-    async def main() -> list[RunResult]:
-        loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            with contextlib.suppress(NotImplementedError, RuntimeError):
-                loop.add_signal_handler(sig, runner.stop, f"signal {sig.name}")
-        return await runner.run()
-
-    try:
-        return asyncio.run(main())
-    except PortInUseError as exc:
-        print(
-            f"hexsitl: UDP {exc.host}:{exc.port} is in use (a vehicle of instances "
-            f"{options.instance}..{options.instance + len(fleet.vehicles) - 1} already running?)",
-            file=sys.stderr,
-        )
-        raise SystemExit(2) from None
-    except OSError as exc:
-        print(f"hexsitl: error: {exc}", file=sys.stderr)
-        raise SystemExit(1) from None
+    last = options.instance + len(fleet.vehicles) - 1
+    return run_until_stopped(
+        FleetRunner(fleet, options), f"a vehicle of instances {options.instance}..{last}"
+    )

@@ -13,8 +13,10 @@ import json
 import signal
 import sys
 import time
+from collections.abc import Coroutine
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Protocol, TypeVar
 
 from autopilot.lib.clock import US_PER_S
 from autopilot.mavlink.tlog import TlogWriter
@@ -23,6 +25,8 @@ from autopilot.sitl.run_logs import RunLogStream
 from autopilot.sitl.sim_events import EventSchedule, SimEvent
 from autopilot.sitl.transport import LinkAddress, PortInUseError, UdpLink
 from autopilot.sitl.vehicle import FAST_DT_US, Vehicle
+
+T_co = TypeVar("T_co", covariant=True)
 
 API_REMOTE_BASE = 14540
 API_LOCAL_BASE = 14580
@@ -34,7 +38,7 @@ LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall ti
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
 MAX_DATAGRAM_BYTES = 1200  # frames sent together share a datagram up to this size (MTU-safe)
-LOG_FLUSH_PERIOD_S = 0.5  # wall s between log flushes (at least 1 s asked): a kill -9 loses ~this
+LOG_FLUSH_PERIOD_US = 500_000  # wall us between log flushes (1 s asked): a kill -9 loses ~this
 ROWS_WITHOUT_LOG_DIR = 3000  # 60 s of flight log at 50 Hz kept in memory without --log-dir
 
 
@@ -123,7 +127,7 @@ class Runner:
         self.tlog: TlogWriter | None = None
         self.events = EventSchedule(options.events, vehicle.config.seed)
         self.logs: RunLogStream | None = None
-        self._next_flush_s = 0.0
+        self._next_flush_wall_us = 0
         if options.log_dir is not None:
             options.log_dir.mkdir(parents=True, exist_ok=True)
             self.tlog = TlogWriter(options.log_dir / "flight.tlog")
@@ -160,11 +164,10 @@ class Runner:
         if self.logs is not None:
             self.logs.close()
 
-    def _flush_logs_if_due(self) -> None:
-        """flush_logs once every LOG_FLUSH_PERIOD_S of wall time (one clock read when not due)."""
-        t = time.monotonic()
-        if t >= self._next_flush_s:
-            self._next_flush_s = t + LOG_FLUSH_PERIOD_S
+    def _flush_logs_if_due(self, wall_us: int) -> None:
+        """flush_logs once every LOG_FLUSH_PERIOD_US of wall time."""
+        if wall_us >= self._next_flush_wall_us:
+            self._next_flush_wall_us = wall_us + LOG_FLUSH_PERIOD_US
             self.flush_logs()
 
     def stop(self, reason: str) -> None:
@@ -191,7 +194,7 @@ class Runner:
         v = self.vehicle
         wall = _wall_us()
         v.set_wall_time(wall)  # peer timeouts (data link, offboard) advance even in silence
-        self._flush_logs_if_due()  # here: every runner's loop (a fleet's too) passes by
+        self._flush_logs_if_due(wall)  # here: every runner's loop (a fleet's too) passes by
         now = v.now_us
         for i, link in enumerate(self.links):
             inbox = link.inbox
@@ -359,11 +362,19 @@ class Runner:
         return result
 
 
-def run_blocking(vehicle: Vehicle, options: RunOptions) -> RunResult:
-    """Run until an end condition or SIGINT/SIGTERM, then write the logs."""
-    runner = Runner(vehicle, options)
+class Stoppable(Protocol[T_co]):
+    """A runner: stopped by a signal, run to its end (Runner, FleetRunner)."""
 
-    async def main() -> RunResult:
+    def stop(self, reason: str) -> None: ...
+    def run(self) -> Coroutine[Any, Any, T_co]: ...
+
+
+def run_until_stopped(runner: Stoppable[T_co], instances: str) -> T_co:
+    """Run ``runner`` until an end condition or SIGINT/SIGTERM; a taken port ends with one
+    line naming it and the ``instances`` that may hold it (exit 2), any other socket error
+    with one line (exit 1)."""
+
+    async def main() -> T_co:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             with contextlib.suppress(NotImplementedError, RuntimeError):
@@ -374,11 +385,15 @@ def run_blocking(vehicle: Vehicle, options: RunOptions) -> RunResult:
         return asyncio.run(main())
     except PortInUseError as exc:
         print(
-            f"hexsitl: UDP {exc.host}:{exc.port} is in use "
-            f"(instance {options.instance} already running?)",
+            f"hexsitl: UDP {exc.host}:{exc.port} is in use ({instances} already running?)",
             file=sys.stderr,
         )
         raise SystemExit(2) from None
     except OSError as exc:
         print(f"hexsitl: error: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
+
+
+def run_blocking(vehicle: Vehicle, options: RunOptions) -> RunResult:
+    """Run until an end condition or SIGINT/SIGTERM, then write the logs."""
+    return run_until_stopped(Runner(vehicle, options), f"instance {options.instance}")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import Final
+from typing import Final, Protocol
 
 from autopilot.commander.px4_modes import FlightMode
 from autopilot.lib.geodesy import GeoOrigin
@@ -197,15 +197,15 @@ SLOW_DIVIDER: Final = 10
 GNSS is logged on each new fix."""
 
 
-class GroundTruth:
-    """The simulator's state as the groundtruth topics need it (handed in by the vehicle)."""
+class GroundTruth(Protocol):
+    """The simulator's state as the groundtruth topics read it (the plant state is one)."""
 
-    __slots__ = ("pos_ned_m", "quat_wxyz", "vel_ned_m_s")
-
-    def __init__(self, pos_ned_m: Vec3, vel_ned_m_s: Vec3, quat_wxyz: Quat) -> None:
-        self.pos_ned_m = pos_ned_m
-        self.vel_ned_m_s = vel_ned_m_s
-        self.quat_wxyz = quat_wxyz
+    @property
+    def pos_ned_m(self) -> Vec3: ...
+    @property
+    def vel_ned_m_s(self) -> Vec3: ...
+    @property
+    def quat_wxyz(self) -> Quat: ...
 
 
 def _finite(x: float) -> float:

@@ -88,7 +88,7 @@ from autopilot.sitl.payload_sim import PayloadSim
 from autopilot.sitl.run_logs import save_run_logs
 from autopilot.sitl.telemetry_adapter import StackTelemetryView
 from autopilot.sitl.truth_override import TruthOverride
-from autopilot.sitl.ulog_recorder import GroundTruth, UlogRecorder
+from autopilot.sitl.ulog_recorder import UlogRecorder
 from autopilot.sitl.vehicle_config import (
     EKF_AUX_RATE_HZ,
     ESC_TELEMETRY_RATE_HZ,
@@ -688,7 +688,7 @@ class Vehicle:
             path,
             self.telemetry.view,
             self.params,
-            lambda: GroundTruth(self.plant.pos_ned_m, self.plant.vel_ned_m_s, self.plant.quat_wxyz),
+            lambda: self.plant,
             start_unix_us,
         )
         return self.ulog

@@ -28,7 +28,7 @@ from autopilot.tools.bench import open_field_scenario, standard_mission
 from tests.integration.vehicle_process import start_vehicle
 
 FLY_WALL_S = 4.0
-FLUSH_WALL_S = 1.0  # the promise (runner.LOG_FLUSH_PERIOD_S is 0.5)
+FLUSH_WALL_S = 1.0  # the promise (runner.LOG_FLUSH_PERIOD_US is 0.5 s)
 SLACK = 1.25  # the speed-up measured over the run is an average: allow it 25 % more
 OUTER_HZ = 50
 ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
