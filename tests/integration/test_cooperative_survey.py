@@ -29,8 +29,10 @@ AREA = "20,-20;20,20;60,20;60,-20"
 def test_two_vehicles_fly_their_own_strips_at_once(tmp_path: Path) -> None:
     port = _two_free_ports()
     logs = tmp_path / "logs"
+    # 10x, not max: the client starts the two vehicles a fraction of a wall second apart,
+    # which at max speed is tens of sim seconds; at 10x "at once" means within ~10 sim s
     vp = start_vehicle(
-        tmp_path, client_port=port, log_dir=logs, speedup="max",
+        tmp_path, client_port=port, log_dir=logs, speedup="10",
         extra=("--vehicles", "2", "--exit-on-land"),
     )  # fmt: skip
     t0 = time.monotonic()
