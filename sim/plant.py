@@ -15,6 +15,11 @@
 Cost (CPython 3.11, plain floats, no numpy): ~24 us per airborne step interpreted, ~13 us
 resting on the ground; the math is written out inline for that. The build compiles this
 one source with mypyc (setup.py), which makes it a few times faster with the same bits.
+
+Records here are ``@dataclass(init=False)`` with ``Final`` fields and a written-out
+``__init__``: mypyc compiles that constructor natively (a dataclass-generated one is an
+interpreted call per object, ~0.7 us); mypy keeps the fields read-only, so hashing them
+by value (``unsafe_hash``) stays as safe as it was when they were frozen.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Final
 
 from autopilot.lib.rotation import euler_from_quat, quat_from_euler
 from sim.battery import open_circuit_voltage_v
@@ -44,28 +50,52 @@ Vec3 = tuple[float, float, float]
 Rotors6 = tuple[float, float, float, float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(init=False, slots=True, unsafe_hash=True)
 class PlantState:
     """The true state of the vehicle after a step (what sensors measure, with noise)."""
 
-    pos_ned_m: Vec3
-    vel_ned_m_s: Vec3
+    pos_ned_m: Final[Vec3]
+    vel_ned_m_s: Final[Vec3]
     """Earth-frame velocity."""
-    quat_wxyz: tuple[float, float, float, float]
+    quat_wxyz: Final[tuple[float, float, float, float]]
     """Attitude, body -> earth."""
-    rates_body_rad_s: Vec3
-    rotor_rad_s: Rotors6
+    rates_body_rad_s: Final[Vec3]
+    rotor_rad_s: Final[Rotors6]
     """Rotor speeds, rotor 1..6 (always >= 0; spin directions are in sim.rotors)."""
-    charge_used_c: float
+    charge_used_c: Final[float]
     """Coulombs drawn from the battery."""
-    on_ground: bool
-    accel_body_m_s2: Vec3
+    on_ground: Final[bool]
+    accel_body_m_s2: Final[Vec3]
     """Specific force in the body frame at this state (an accelerometer's reading; at rest
     on level ground (0, 0, -g))."""
-    battery_voltage_v: float
+    battery_voltage_v: Final[float]
     """Terminal voltage during the step that produced this state."""
-    battery_current_a: float
+    battery_current_a: Final[float]
     """Battery current at the start of that step (V = V_oc - R_int I holds exactly)."""
+
+    def __init__(
+        self,
+        pos_ned_m: Vec3,
+        vel_ned_m_s: Vec3,
+        quat_wxyz: tuple[float, float, float, float],
+        rates_body_rad_s: Vec3,
+        rotor_rad_s: Rotors6,
+        charge_used_c: float,
+        on_ground: bool,
+        accel_body_m_s2: Vec3,
+        battery_voltage_v: float,
+        battery_current_a: float,
+    ) -> None:
+        self.pos_ned_m = pos_ned_m
+        self.vel_ned_m_s = vel_ned_m_s
+        self.quat_wxyz = quat_wxyz
+        self.rates_body_rad_s = rates_body_rad_s
+        self.rotor_rad_s = rotor_rad_s
+        self.charge_used_c = charge_used_c
+        self.on_ground = on_ground
+        self.accel_body_m_s2 = accel_body_m_s2
+        self.battery_voltage_v = battery_voltage_v
+        self.battery_current_a = battery_current_a
 
 
 class _Constants:

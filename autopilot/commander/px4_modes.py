@@ -57,13 +57,20 @@ class FlightMode(Enum):
     LAND = (MAIN_AUTO, SUB_AUTO_LAND)
     FOLLOW_TARGET = (MAIN_AUTO, SUB_AUTO_FOLLOW_TARGET)
 
+    # Read ``_value_`` (a plain attribute), not ``value`` (an interpreted descriptor call), and
+    # hash by identity as members compare (Enum's ``__hash__`` is an interpreted call): the
+    # commander and the telemetry ask for modes every tick.
+    __hash__ = object.__hash__
+
     @property
     def main(self) -> int:
-        return self.value[0]
+        main: int = self._value_[0]
+        return main
 
     @property
     def sub(self) -> int:
-        return self.value[1]
+        sub: int = self._value_[1]
+        return sub
 
     @property
     def custom_mode(self) -> int:

@@ -4,6 +4,11 @@ Pure maths shared by the simulated receiver (``sim.gnss_receiver``: what the ant
 on each fix) and the flight stack (its predicted-HDOP map for the planner, computed from
 the a-priori map and almanac): one implementation, so for the same map point, sky and
 height the prediction equals what the receiver would compute.
+
+Records here are ``@dataclass(init=False)`` with ``Final`` fields and a written-out
+``__init__``: mypyc compiles that constructor natively (a dataclass-generated one is an
+interpreted call per object, ~0.7 us); mypy keeps the fields read-only, so hashing them
+by value (``unsafe_hash``) stays as safe as it was when they were frozen.
 """
 
 from __future__ import annotations
@@ -11,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 import numpy as np
 
@@ -22,13 +27,20 @@ Sky = Sequence[tuple[int, float, float]]
 """(prn, az_rad, el_rad) of satellites above the mask."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(init=False, slots=True, unsafe_hash=True)
 class Dop:
-    gdop: float
-    pdop: float
-    hdop: float
-    vdop: float
-    tdop: float
+    gdop: Final[float]
+    pdop: Final[float]
+    hdop: Final[float]
+    vdop: Final[float]
+    tdop: Final[float]
+
+    def __init__(self, gdop: float, pdop: float, hdop: float, vdop: float, tdop: float) -> None:
+        self.gdop = gdop
+        self.pdop = pdop
+        self.hdop = hdop
+        self.vdop = vdop
+        self.tdop = tdop
 
 
 class SatelliteInfo(NamedTuple):
