@@ -22,6 +22,9 @@ COMPILED_PACKAGES: tuple[str, ...] = (
 """Every ``*.py`` but ``__init__.py`` in these directories is compiled."""
 
 COMPILED_FILES: tuple[str, ...] = (
+    "autopilot/mavlink/codec.py",
+    "autopilot/mavlink/endpoint.py",
+    "autopilot/mavlink/telemetry_scheduler.py",
     "autopilot/sitl/telemetry_adapter.py",
     "sim/battery.py",
     "sim/battery_monitor.py",
@@ -36,7 +39,8 @@ COMPILED_FILES: tuple[str, ...] = (
     "sim/world.py",
 )
 """The hot parts of ``sim`` (called every tick; ``world`` also because its World extends the
-compiled ObstacleField) and the runner's per-tick telemetry view."""
+compiled ObstacleField), the runner's per-tick telemetry view, and the link's per-tick path
+(endpoint ``outgoing``, its stream scheduler, the frame encoder)."""
 
 EXCLUDED: tuple[str, ...] = (
     "autopilot/lib/accelerators.py",

@@ -18,17 +18,19 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable
 from operator import attrgetter
+from typing import Any, Final
 
 from pymavlink.dialects.v20 import common as mavlink2
 from pymavlink.dialects.v20.common import MAVLink_message as MAVLinkMessage
 
 __all__ = ["Codec", "MAVLinkMessage", "crc16", "payload_packer"]
 
-_HEADER = struct.Struct("<BBBBBBBHB")  # STX, len, incompat, compat, seq, sys, comp, id lo16, hi8
-_CRC = struct.Struct("<H")
-_STX_V2 = 253
-_STX_V1 = 254
-_mcrf4xx: Callable[[bytes, int], int] | None = getattr(mavlink2, "mcrf4xx", None)
+# STX, len, incompat, compat, seq, sys, comp, id lo16, hi8
+_HEADER: Final = struct.Struct("<BBBBBBBHB")
+_CRC: Final = struct.Struct("<H")
+_STX_V2: Final = 253
+_STX_V1: Final = 254
+_mcrf4xx: Final[Callable[[bytes, int], int] | None] = getattr(mavlink2, "mcrf4xx", None)
 
 PayloadPacker = Callable[[MAVLinkMessage], bytes]
 _Entry = tuple[PayloadPacker, int, bytes]
@@ -67,7 +69,8 @@ def payload_packer(cls: type) -> PayloadPacker | None:
             expand.append(n)
     if not attrs:
         return None
-    get = attrgetter(*attrs)
+    # one name gives the value, several a tuple: typed Any, or compiled code checks for a tuple
+    get: Callable[[MAVLinkMessage], Any] = attrgetter(*attrs)
     pack = unpacker.pack
     if len(attrs) == 1:
         n0 = expand[0]
