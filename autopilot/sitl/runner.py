@@ -2,7 +2,8 @@
 
 This is one of two places allowed to read the wall clock (the other is the transport).
 Speed-up modes: real time (1), N times real time, and ``max`` (lockstep: as fast as the
-CPU allows, yielding to the event loop every outer-loop tick so clients are still served).
+CPU allows, yielding to the event loop every LOCKSTEP_LOOK_NS of wall time so clients are
+still served).
 """
 
 from __future__ import annotations
@@ -33,7 +34,12 @@ API_LOCAL_BASE = 14580
 GCS_REMOTE_PORT = 14550
 GCS_LOCAL_BASE = 18570
 API_REMOTE_MAX_OFFSET = 9
-MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between looks at the sockets
+MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between end-condition checks (lockstep)
+LOCKSTEP_LOOK_NS = 500_000
+"""Lockstep: wall time between looks at the sockets (service the links, yield to the event
+loop). Each look costs ~15 us (an event-loop turn); every 5 ticks that was ~6 % of the
+process at ~90x. A client's datagram waits at most this long, which is below one loop turn
+of a client itself (MAVSDK and pymavlink poll at ~1 ms)."""
 LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
@@ -188,9 +194,9 @@ class Runner:
             self.links.clear()
             raise
 
-    def _service_links(self) -> None:
+    def _service_links(self) -> int:
         """Feed what the sockets received, then send what is due (including protocol
-        retries that run on wall time)."""
+        retries that run on wall time). Returns the wall time (us) it read."""
         v = self.vehicle
         wall = _wall_us()
         v.set_wall_time(wall)  # peer timeouts (data link, offboard) advance even in silence
@@ -211,6 +217,7 @@ class Runner:
             wall_due = ep.next_wall_timer_us()
             if ep.wake_us <= now or (wall_due is not None and wall_due <= wall):
                 link.send(datagrams(ep.outgoing(now, wall)))
+        return wall
 
     def _mark_flight(self) -> None:
         """Time the flight segment (first arm to the disarm after it) for benchmarks."""
@@ -259,37 +266,54 @@ class Runner:
         wall0 = time.monotonic()
         sim0_us = v.now_us
         self._service_links()  # first heartbeat right away
+        if speed is None:
+            return self._finish(await self._run_lockstep(), time.monotonic() - wall0)
         reason: str | None = None
         while reason is None:
-            if speed is None:
-                # lockstep: _send_due inlined, this loop is per tick at 100+ x real time
-                tick = v.tick
-                clock = v.clock
-                pairs = list(zip(v.links, self.links, strict=False))
-                for _ in range(MAX_MODE_TICKS_PER_YIELD):
-                    tick()
-                    now = clock.now_us
-                    for ep, link in pairs:
-                        if ep.wake_us <= now:
-                            link.send(datagrams(ep.outgoing(now, _wall_us())))
-                self._service_links()
-                await asyncio.sleep(0)
-            else:
-                target_us = sim0_us + (time.monotonic() - wall0) * speed * US_PER_S
-                n = 0
-                while v.now_us + FAST_DT_US <= target_us and n < MAX_CATCH_UP_TICKS:
-                    v.tick()
-                    self._send_due()
-                    n += 1
-                if n == MAX_CATCH_UP_TICKS:  # fell behind: re-anchor instead of bursting
-                    wall0 = time.monotonic()
-                    sim0_us = v.now_us
-                self._service_links()
-                next_wall = wall0 + (v.now_us + FAST_DT_US - sim0_us) / (speed * US_PER_S)
-                await asyncio.sleep(max(0.0, next_wall - time.monotonic()))
+            target_us = sim0_us + (time.monotonic() - wall0) * speed * US_PER_S
+            n = 0
+            while v.now_us + FAST_DT_US <= target_us and n < MAX_CATCH_UP_TICKS:
+                v.tick()
+                self._send_due()
+                n += 1
+            if n == MAX_CATCH_UP_TICKS:  # fell behind: re-anchor instead of bursting
+                wall0 = time.monotonic()
+                sim0_us = v.now_us
+            self._service_links()
+            next_wall = wall0 + (v.now_us + FAST_DT_US - sim0_us) / (speed * US_PER_S)
+            await asyncio.sleep(max(0.0, next_wall - time.monotonic()))
             reason = self._ended()
         self._service_links()
         return self._finish(reason, time.monotonic() - wall0)
+
+    async def _run_lockstep(self) -> str:
+        """``--speedup max``: ticks as fast as the CPU allows; telemetry goes out in the
+        tick it becomes due, the end conditions are checked every
+        MAX_MODE_TICKS_PER_YIELD ticks (on sim time: same ticks every run), and the
+        sockets are looked at (links serviced, one event-loop turn) once every
+        LOCKSTEP_LOOK_NS of wall time. Returns the stop reason."""
+        v = self.vehicle
+        tick = v.tick
+        clock = v.clock
+        pairs = list(zip(v.links, self.links, strict=False))  # fixed once the links are open
+        monotonic_ns = time.monotonic_ns
+        wall = _wall_us()  # protocol retries run on wall time: this look's reading suffices
+        next_look_ns = monotonic_ns() + LOCKSTEP_LOOK_NS
+        reason: str | None = None
+        while reason is None:
+            for _ in range(MAX_MODE_TICKS_PER_YIELD):
+                tick()
+                now = clock.now_us
+                for ep, link in pairs:
+                    if ep.wake_us <= now:
+                        link.send(datagrams(ep.outgoing(now, wall)))
+            if monotonic_ns() >= next_look_ns:
+                wall = self._service_links()
+                await asyncio.sleep(0)
+                next_look_ns = monotonic_ns() + LOCKSTEP_LOOK_NS
+            reason = self._ended()
+        self._service_links()
+        return reason
 
     def _send_due(self) -> None:
         """Send telemetry that became due in this tick, stamped with this tick's time."""
