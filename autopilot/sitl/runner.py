@@ -36,10 +36,11 @@ GCS_LOCAL_BASE = 18570
 API_REMOTE_MAX_OFFSET = 9
 MAX_MODE_TICKS_PER_YIELD = 5  # 20 ms of sim time between end-condition checks (lockstep)
 LOCKSTEP_LOOK_NS = 500_000
-"""Lockstep: wall time between looks at the sockets (service the links, yield to the event
-loop). Each look costs ~15 us (an event-loop turn); every 5 ticks that was ~6 % of the
-process at ~90x. A client's datagram waits at most this long, which is below one loop turn
-of a client itself (MAVSDK and pymavlink poll at ~1 ms)."""
+"""Lockstep: wall time between looks at the sockets (two event-loop turns, then the links
+serviced; ~15 us per turn). One turn every 5 ticks was ~6 % of the process at ~90x; a look
+per 0.5 ms costs the same at 90x and less the faster the tick. A client's PING round trip
+stays as before (median ~1.3 ms on a loaded 2-core machine, before and after); 1 ms added
+~0.5 ms to it."""
 LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
@@ -308,8 +309,12 @@ class Runner:
                     if ep.wake_us <= now:
                         link.send(datagrams(ep.outgoing(now, wall)))
             if monotonic_ns() >= next_look_ns:
-                wall = self._service_links()
+                # Two turns: in the first the loop polls the sockets but resumes this task
+                # before it runs the read callbacks; in the second the datagrams are in the
+                # inboxes, so they are served now, not one look later.
                 await asyncio.sleep(0)
+                await asyncio.sleep(0)
+                wall = self._service_links()
                 next_look_ns = monotonic_ns() + LOCKSTEP_LOOK_NS
             reason = self._ended()
         self._service_links()
