@@ -23,7 +23,7 @@ from typing import Any, Final
 from pymavlink.dialects.v20 import common as mavlink2
 from pymavlink.dialects.v20.common import MAVLink_message as MAVLinkMessage
 
-__all__ = ["Codec", "MAVLinkMessage", "crc16", "payload_packer"]
+__all__ = ["ArgsPacker", "Codec", "MAVLinkMessage", "args_packer", "crc16", "payload_packer"]
 
 # STX, len, incompat, compat, seq, sys, comp, id lo16, hi8
 _HEADER: Final = struct.Struct("<BBBBBBBHB")
@@ -89,6 +89,60 @@ def payload_packer(cls: type) -> PayloadPacker | None:
             else:
                 flat.append(v)
         return pack(*flat)
+
+    return pack_with_arrays
+
+
+ArgsPacker = Callable[[tuple[Any, ...]], bytes]
+
+
+def args_packer(cls: type) -> ArgsPacker:
+    """The payload of ``cls(*args)`` straight from the constructor's arguments (in
+    ``fieldnames`` order, extensions included): what ``payload_packer`` gives for that
+    message, without building it (a pymavlink ``__init__`` is ~2-3 us of interpreted code
+    per frame). The arguments are put in wire order (``ordered_fieldnames``), numeric arrays
+    expanded, a char array packed as the raw value ``__init__`` keeps; ValueError for a class
+    ``payload_packer`` cannot mirror (a single ``char`` field)."""
+    if payload_packer(cls) is None:
+        raise ValueError(f"{cls.__name__}: no payload fast path")
+    order: list[str] = list(cls.fieldnames)  # type: ignore[attr-defined]
+    wire: list[str] = list(cls.ordered_fieldnames)  # type: ignore[attr-defined]
+    types = dict(zip(cls.fieldnames, cls.fieldtypes, strict=True))  # type: ignore[attr-defined]
+    lengths = dict(zip(wire, cls.array_lengths, strict=True))  # type: ignore[attr-defined]
+    index = tuple(order.index(name) for name in wire)
+    plan = tuple(0 if types[name] == "char" else lengths[name] for name in wire)
+    pack = cls.unpacker.pack  # type: ignore[attr-defined]
+    n_args = len(order)
+
+    def check(args: tuple[Any, ...]) -> None:
+        if len(args) != n_args:  # a missing extension would shift every field after it
+            raise ValueError(f"{cls.__name__} takes {n_args} fields, got {len(args)}")
+
+    if index == tuple(range(n_args)) and not any(plan):
+
+        def pack_in_order(args: tuple[Any, ...]) -> bytes:
+            check(args)
+            return bytes(pack(*args))
+
+        return pack_in_order
+    if not any(plan):
+
+        def pack_reordered(args: tuple[Any, ...]) -> bytes:
+            check(args)
+            return bytes(pack(*[args[i] for i in index]))
+
+        return pack_reordered
+    steps = tuple(zip(index, plan, strict=True))
+
+    def pack_with_arrays(args: tuple[Any, ...]) -> bytes:
+        check(args)
+        flat: list[object] = []
+        for i, n in steps:
+            if n:
+                flat.extend(args[i][:n])
+            else:
+                flat.append(args[i])
+        return bytes(pack(*flat))
 
     return pack_with_arrays
 

@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
-from autopilot.mavlink.codec import Codec, payload_packer
+from autopilot.mavlink.codec import Codec, args_packer, payload_packer
 from autopilot.mavlink.telemetry import VehicleTelemetry
 from autopilot.sitl.telemetry_adapter import StackTelemetryView
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
@@ -54,6 +54,40 @@ def test_every_dialect_message_frames_like_pymavlink(cls: type) -> None:
         msg = _decoded(cls, p)
         ours, theirs = _both(msg, seq=rng.randrange(256))
         assert ours == theirs
+
+
+def _constructor_args(msg: mavlink2.MAVLink_message) -> tuple[object, ...]:
+    """What ``type(msg)(*args)`` is called with to build ``msg``: its fields in
+    ``fieldnames`` order, a char field as the raw bytes ``__init__`` keeps."""
+    cls = type(msg)
+    types = dict(zip(cls.fieldnames, cls.fieldtypes, strict=True))
+    return tuple(getattr(msg, f"_{n}_raw" if types[n] == "char" else n) for n in cls.fieldnames)
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.msgname)
+def test_every_dialect_message_packs_from_its_constructor_args(cls: type) -> None:
+    # args_packer skips the message object: the frame around its payload must be what
+    # pymavlink sends for cls(*args), for zero, random and zero-trailing payloads
+    rng = random.Random(cls.id + 7)
+    size = cls.unpacker.size
+    pack = args_packer(cls)
+    for p in (
+        bytes(size),
+        bytes(rng.getrandbits(8) for _ in range(size)),
+        b"\x01" + bytes(size - 1),
+    ):
+        args = _constructor_args(_decoded(cls, p))
+        theirs = mavlink2.MAVLink(None, srcSystem=42, srcComponent=190)
+        ours = Codec(42, 190)
+        frame = ours.encode_payload(cls.id, bytes((cls.crc_extra,)), pack(args))
+        assert frame == bytes(cls(*args).pack(theirs))
+
+
+def test_args_packer_refuses_a_short_argument_list() -> None:
+    # a dropped extension field would shift the fields after it: refused, not packed
+    pack = args_packer(mavlink2.MAVLink_sys_status_message)
+    with pytest.raises(ValueError, match="takes 16 fields, got 13"):
+        pack((0,) * 13)
 
 
 def test_every_common_message_gets_the_fast_packer() -> None:

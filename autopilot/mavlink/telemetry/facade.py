@@ -29,6 +29,9 @@ _GPI = mav.MAVLink_global_position_int_message
 _LPN = mav.MAVLink_local_position_ned_message
 _ALT = mav.MAVLink_altitude_message
 _ESS = mav.MAVLink_extended_sys_state_message
+_SYS = mav.MAVLink_sys_status_message
+_GPS = mav.MAVLink_gps_raw_int_message
+_VFR = mav.MAVLink_vfr_hud_message
 
 
 class VehicleTelemetry:
@@ -89,6 +92,9 @@ class VehicleTelemetry:
             _LPN.id: (pos.payload_local_position_ned, bytes((_LPN.crc_extra,))),
             _ALT.id: (pos.payload_altitude, bytes((_ALT.crc_extra,))),
             _ESS.id: (st.payload_extended_sys_state, bytes((_ESS.crc_extra,))),
+            _SYS.id: (st.payload_sys_status, bytes((_SYS.crc_extra,))),
+            _GPS.id: (sen.payload_gps_raw_int, bytes((_GPS.crc_extra,))),
+            _VFR.id: (pos.payload_vfr_hud, bytes((_VFR.crc_extra,))),
         }
 
     def register(self, builders: dict[int, Builder]) -> None:
@@ -100,7 +106,7 @@ class VehicleTelemetry:
         return frozenset(self._builders)
 
     def payload_builders(self) -> dict[int, tuple[PayloadFn, bytes]]:
-        """The fast path of the hot streams (90 of the ~115 default frames per second):
+        """The fast path of the hot streams (104 of the ~115 default frames per second):
         msg id -> (payload(sim_us), crc_extra byte), the payload of ``build(msg_id)``
         packed straight from the same field values without a message object. Each pair
         shares one ``_args_*`` method with its builder, so their content cannot differ

@@ -11,6 +11,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mav
 
+from autopilot.mavlink.codec import args_packer
 from autopilot.mavlink.telemetry.view import TelemetryView
 from autopilot.msg.estimate import Quat, Vec3
 
@@ -20,6 +21,8 @@ _ALT = mav.MAVLink_altitude_message
 _GPI_PACK = _GPI.unpacker.pack
 _LPN_PACK = _LPN.unpacker.pack
 _ALT_PACK = _ALT.unpacker.pack
+_VFR = mav.MAVLink_vfr_hud_message
+_VFR_PACK = args_packer(_VFR)
 
 
 def body_velocity(quat_wxyz: Quat, vel_ned_m_s: Vec3) -> Vec3:
@@ -138,14 +141,20 @@ class PositionTelemetry:
     def payload_altitude(self, sim_us: int) -> bytes:
         return _ALT_PACK(*self._args_altitude(sim_us))
 
-    def vfr_hud(self, sim_us: int) -> mav.MAVLink_message:
+    def _args_vfr_hud(self, sim_us: int) -> tuple[object, ...]:
         est = self._est()
         vn, ve, vd = est.vel_ned_m_s
         gs = math.hypot(vn, ve)
         hdg = round(math.degrees(est.yaw_rad)) % 360
         thr = round(100 * max(0.0, min(1.0, self.v.controller.thrust_target)))
         amsl = self._home_alt_m - est.pos_ned_m[2]
-        return mav.MAVLink_vfr_hud_message(gs, gs, hdg, thr, amsl, -vd)
+        return (gs, gs, hdg, thr, amsl, -vd)
+
+    def vfr_hud(self, sim_us: int) -> mav.MAVLink_message:
+        return _VFR(*self._args_vfr_hud(sim_us))
+
+    def payload_vfr_hud(self, sim_us: int) -> bytes:
+        return _VFR_PACK(self._args_vfr_hud(sim_us))
 
     def home_position(self, sim_us: int) -> mav.MAVLink_message | None:
         c = self._commander

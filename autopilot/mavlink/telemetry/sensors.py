@@ -13,6 +13,7 @@ import math
 
 from pymavlink.dialects.v20 import common as mav
 
+from autopilot.mavlink.codec import args_packer
 from autopilot.mavlink.telemetry.view import TelemetryView
 
 HIGHRES_ALL_FIELDS = 0x1FFF
@@ -23,6 +24,8 @@ COG_MIN_SPEED_M_S = 0.3
 """Below this the course over ground is noise: reported unknown (65535)."""
 _UNKNOWN_U16 = 65535
 _GPS_STATUS_NONE = [0] * 20
+_GPS = mav.MAVLink_gps_raw_int_message
+_GPS_PACK = args_packer(_GPS)
 
 
 def _cdeg(rad: float) -> int:
@@ -63,16 +66,16 @@ class SensorTelemetry:
             0,
         )
 
-    def gps_raw_int(self, sim_us: int) -> mav.MAVLink_message:
+    def _args_gps_raw_int(self, sim_us: int) -> tuple[int, ...]:
         fix = self.v.gnss
         u16 = _UNKNOWN_U16
         if fix is None:  # no fix message yet
-            return mav.MAVLink_gps_raw_int_message(
+            return (
                 sim_us, mav.GPS_FIX_TYPE_NO_FIX, 0, 0, 0, u16, u16, u16, u16, 0, 0, 0, 0, 0, 0, 0
             )  # fmt: skip
         vn, ve, _ = fix.vel_ned_m_s
         speed = math.hypot(vn, ve)
-        return mav.MAVLink_gps_raw_int_message(
+        return (
             fix.time_us,
             # the receiver is there: without a fix MAVLink says NO_FIX (1); 0 is NO_GPS
             max(fix.fix_type, mav.GPS_FIX_TYPE_NO_FIX),
@@ -91,6 +94,12 @@ class SensorTelemetry:
             0,
             0,
         )
+
+    def gps_raw_int(self, sim_us: int) -> mav.MAVLink_message:
+        return _GPS(*self._args_gps_raw_int(sim_us))
+
+    def payload_gps_raw_int(self, sim_us: int) -> bytes:
+        return _GPS_PACK(self._args_gps_raw_int(sim_us))
 
     def gps_status(self, sim_us: int) -> mav.MAVLink_message:
         """The satellites the newest fix used (count only: see the module docstring)."""

@@ -12,6 +12,7 @@ import math
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot import __version__
+from autopilot.mavlink.codec import args_packer
 from autopilot.mavlink.telemetry.health import sensor_bits
 from autopilot.mavlink.telemetry.view import TelemetryView
 
@@ -30,6 +31,8 @@ CAPABILITIES = (
 
 _ESS = mav.MAVLink_extended_sys_state_message
 _ESS_PACK = _ESS.unpacker.pack
+_SYS = mav.MAVLink_sys_status_message
+_SYS_PACK = args_packer(_SYS)
 
 
 def sw_version() -> int:
@@ -79,10 +82,10 @@ class StatusTelemetry:
     def system_time(self, sim_us: int) -> mav.MAVLink_message:
         return mav.MAVLink_system_time_message(0, sim_us // 1000 & 0xFFFFFFFF)
 
-    def sys_status(self, sim_us: int) -> mav.MAVLink_message:
+    def _args_sys_status(self, sim_us: int) -> tuple[int, ...]:
         present, enabled, healthy = sensor_bits(self.v)
         b = self.v.battery
-        return mav.MAVLink_sys_status_message(
+        return (
             present,
             enabled,
             healthy,
@@ -100,6 +103,12 @@ class StatusTelemetry:
             0,
             0,
         )
+
+    def sys_status(self, sim_us: int) -> mav.MAVLink_message:
+        return _SYS(*self._args_sys_status(sim_us))
+
+    def payload_sys_status(self, sim_us: int) -> bytes:
+        return _SYS_PACK(self._args_sys_status(sim_us))
 
     def battery_status(self, sim_us: int) -> mav.MAVLink_message:
         b = self.v.battery
