@@ -20,10 +20,17 @@ from setuptools.command.build_ext import build_ext
 ROOT = Path(__file__).resolve().parent
 # no fused multiply-add: compiled arithmetic must round exactly like the interpreter's
 _FLAGS = [] if sys.platform == "win32" else ["-O2", "-ffp-contract=off", "-fno-fast-math"]
+# mypyc's C at -O1 and without debug information compiles in half the time of -O2 -g and
+# runs within ~2 % of it (measured in-process); the per-tick modules get -O2 regardless
+_COLD_FLAGS = [] if sys.platform == "win32" else ["-O1", "-g0", "-ffp-contract=off", "-fno-fast-math"]
+_HOT_FLAGS = [] if sys.platform == "win32" else ["-O2", "-g0", "-ffp-contract=off", "-fno-fast-math"]
+
+
+_LISTS = runpy.run_path(str(ROOT / "autopilot" / "lib" / "accel_modules.py"))
 
 
 def _sources() -> list[str]:
-    lists = runpy.run_path(str(ROOT / "autopilot" / "lib" / "accel_modules.py"))
+    lists = _LISTS
     out: set[str] = set(lists["COMPILED_FILES"])
     for pkg in lists["COMPILED_PACKAGES"]:
         out.update(p.relative_to(ROOT).as_posix() for p in (ROOT / pkg).glob("*.py"))
@@ -86,11 +93,15 @@ def _mypyc_extensions() -> list[Extension]:
         # no incremental cache: mypyc (2.4, separate=True) then loses attribute layouts of
         # classes of other modules and crashes; unchanged C files are not recompiled anyway
         ["--config-file", str(ROOT / "pyproject.toml"), "--cache-dir", os.devnull, *_sources()],
-        opt_level="2",
+        opt_level="1",
+        debug_level="0",
         separate=True,
     )
+    hot = {f[: -len(".py")].replace("/", ".") for f in _LISTS["HOT_FILES"]}
     for m in mods:
-        m.extra_compile_args = [*m.extra_compile_args, *_FLAGS]
+        module = m.name.removesuffix("__mypyc")
+        flags = _HOT_FLAGS if module in hot else _COLD_FLAGS
+        m.extra_compile_args = [*m.extra_compile_args, *flags]
     return list(mods)
 
 

@@ -42,6 +42,25 @@ COMPILED_FILES: tuple[str, ...] = (
 compiled ObstacleField), the runner's per-tick telemetry view, and the link's per-tick path
 (endpoint ``outgoing``, its stream scheduler, the frame encoder)."""
 
+HOT_FILES: tuple[str, ...] = (
+    "autopilot/control/attitude_control.py",
+    "autopilot/control/cascade.py",
+    "autopilot/control/mixer.py",
+    "autopilot/control/rate_control.py",
+    "autopilot/estimation/ekf.py",
+    "autopilot/estimation/ekf_imu.py",
+    "autopilot/estimation/ekf_quat.py",
+    "autopilot/estimation/estimator.py",
+    "autopilot/mavlink/endpoint.py",
+    "sim/ground.py",
+    "sim/plant.py",
+    "sim/rigid_body.py",
+    "sim/rotors.py",
+    "sim/sensors.py",
+)
+"""Of the compiled modules, those whose code runs on every 250 Hz tick: built at -O2, the
+rest at -O1 (half the compile time, ~2 % slower; setup.py)."""
+
 EXCLUDED: tuple[str, ...] = (
     "autopilot/lib/accelerators.py",
     "autopilot/lib/accel_modules.py",

@@ -95,6 +95,13 @@ def test_the_list_covers_the_flight_stack_and_the_hot_sim() -> None:
     assert accel_modules.C_KERNELS == ("autopilot.estimation._ekfkernels",)
 
 
+def test_every_hot_module_is_a_compiled_one() -> None:
+    """A hot module missing from the compiled list would silently lose its -O2 build."""
+    compiled = set(accelerators.compiled_sources())
+    assert set(accel_modules.HOT_FILES) <= compiled
+    assert {"sim/plant.py", "autopilot/control/mixer.py"} <= set(accel_modules.HOT_FILES)
+
+
 def test_all_built_runs_compiled_silently(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
