@@ -245,9 +245,12 @@ def gnss_failed(
     return fix, last_good
 
 
-class FailingGnss(GnssReceiver):
-    """A :class:`GnssReceiver` whose fixes pass through ``state.gps`` (same pattern as
-    :class:`FailingSensors`: the wrapped receiver keeps its cadence and random streams)."""
+class FailingGnss:
+    """A :class:`GnssReceiver`'s fixes passed through ``state.gps`` (same pattern as
+    :class:`FailingSensors`: the wrapped receiver keeps its cadence and random streams;
+    a ``GnssSource`` like the receiver, every other attribute is the receiver's). It wraps
+    rather than subclasses: the receiver is compiled, and interpreted classes cannot
+    extend compiled ones."""
 
     def __init__(
         self,
@@ -256,7 +259,6 @@ class FailingGnss(GnssReceiver):
         origin: GeoOrigin,
         last: GnssFix | None = None,
     ) -> None:
-        # no super().__init__: all state lives in ``inner`` (see __getattr__)
         self.inner = inner
         self.state = state
         self._origin = origin

@@ -53,7 +53,7 @@ from sim.failures import (
     battery_drop,
     motor_mask,
 )
-from sim.gnss_receiver import GnssReceiver
+from sim.gnss_receiver import GnssReceiver, GnssSource
 from sim.plant import PlantState
 from sim.sensors import SampleSource, SensorSuite
 
@@ -153,8 +153,8 @@ class FaultInjector:
         return state
 
     def wrap_sensors(
-        self, suite: SampleSource, receiver: GnssReceiver, origin: GeoOrigin, last: LastSamples
-    ) -> tuple[SampleSource, GnssReceiver]:
+        self, suite: SampleSource, receiver: GnssSource, origin: GeoOrigin, last: LastSamples
+    ) -> tuple[SampleSource, GnssSource]:
         """The suite and receiver with the failing wrappers around them (once: already
         wrapped parts come back as they are, so OFF/STUCK keep the samples delivered before).
 
@@ -163,5 +163,6 @@ class FaultInjector:
             assert isinstance(suite, SensorSuite), "only a healthy suite is wrapped"
             suite = FailingSensors(suite, self.sensors, self._rng, last)
         if not isinstance(receiver, FailingGnss):
+            assert isinstance(receiver, GnssReceiver), "only a healthy receiver is wrapped"
             receiver = FailingGnss(receiver, self.sensors, origin, last[3])
         return suite, receiver

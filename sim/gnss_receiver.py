@@ -27,7 +27,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -54,6 +54,7 @@ __all__ = [
     "Dop",
     "GnssReceiver",
     "GnssReceiverParams",
+    "GnssSource",
     "SatelliteInfo",
     "Sky",
     "dop",
@@ -118,6 +119,14 @@ class GnssReceiverParams:
                 raise ValueError(f"GnssReceiverParams.{name} must be >= 0, got {v!r}")
         if not 0.0 <= self.elevation_mask_deg < 90.0:
             raise ValueError("GnssReceiverParams.elevation_mask_deg must be in [0, 90)")
+
+
+class GnssSource(Protocol):
+    """What the vehicle asks for a fix each tick: a :class:`GnssReceiver`, or a wrapper
+    around one (``sim.failures.FailingGnss``, a test's glitching receiver; composed, since
+    interpreted code cannot subclass the compiled receiver)."""
+
+    def gnss(self, s: PlantState, time_us: int) -> GnssFix | None: ...
 
 
 class GnssReceiver:

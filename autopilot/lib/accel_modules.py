@@ -22,10 +22,16 @@ COMPILED_PACKAGES: tuple[str, ...] = (
 """Every ``*.py`` but ``__init__.py`` in these directories is compiled."""
 
 COMPILED_FILES: tuple[str, ...] = (
+    "autopilot/sitl/flight_log.py",
+    "autopilot/sitl/payload_sim.py",
     "autopilot/sitl/telemetry_adapter.py",
+    "autopilot/sitl/vehicle.py",
     "sim/battery.py",
     "sim/battery_monitor.py",
     "sim/esc_telemetry.py",
+    "sim/collision.py",
+    "sim/gimbal.py",
+    "sim/gnss_receiver.py",
     "sim/ground.py",
     "sim/plant.py",
     "sim/rigid_body.py",
@@ -36,7 +42,9 @@ COMPILED_FILES: tuple[str, ...] = (
     "sim/world.py",
 )
 """The hot parts of ``sim`` (called every tick; ``world`` also because its World extends the
-compiled ObstacleField) and the runner's per-tick telemetry view."""
+compiled ObstacleField), the vehicle's per-tick path (``vehicle``: the composition root's
+``tick``/outer loop, with the flight log and payload devices it calls at 50 Hz) and the
+runner's per-tick telemetry view."""
 
 EXCLUDED: tuple[str, ...] = (
     "autopilot/lib/accelerators.py",

@@ -103,7 +103,7 @@ from autopilot.sitl.vehicle_config import (
 from sim.battery_monitor import BatteryMonitor
 from sim.collision import Collision, ObstacleContact
 from sim.esc_telemetry import EscTelemetry
-from sim.gnss_receiver import GnssReceiver
+from sim.gnss_receiver import GnssReceiver, GnssSource
 from sim.plant import PlantState, initial_state, stepper
 from sim.sensors import SampleSource, SensorSuite
 from sim.wind import WindModel, scenario_wind_params
@@ -149,7 +149,9 @@ class Vehicle:
         self.world = World(scenario)
         self.obstacle_contact = ObstacleContact(scenario.obstacles, self.world.terrain_height_m)
         """The plant's contact with the world's obstacles (roofs are ground, walls stop)."""
-        self.gnss_receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
+        receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
+        self.gnss_receiver: GnssSource = receiver
+        """The receiver, or a wrapper around it once a GPS failure is injected."""
         self.plant: PlantState = initial_state(config.vehicle)
         if config.spawn_ned_m != (0.0, 0.0):  # a fleet's vehicle, standing apart
             sn, se = config.spawn_ned_m
@@ -202,7 +204,7 @@ class Vehicle:
         self.missions = MissionStore()
         self.geofence = GeofenceMonitor(self.params)
         self.nav_map = nav_map_from_scenario(
-            scenario, self.gnss_receiver.constellation, config.gnss.elevation_mask_deg
+            scenario, receiver.constellation, config.gnss.elevation_mask_deg
         )
         """The stack's a-priori map (obstacles, zones, degraded areas, almanac)."""
         self.commander.commands.ground_height_m = self.nav_map.field.terrain_height_m

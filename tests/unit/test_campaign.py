@@ -6,13 +6,17 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from autopilot.lib.config_error import ConfigError
 from autopilot.sitl.cli import main
+from autopilot.sitl.vehicle import Vehicle
+from autopilot.tools import campaign_run
 from autopilot.tools.bench import standard_mission
 from autopilot.tools.campaign import run_campaign
 from autopilot.tools.campaign_exec import import_ray
@@ -24,7 +28,7 @@ from autopilot.tools.campaign_run import (
     landing_point_ne,
     planned_path_ne,
 )
-from autopilot.tools.campaign_spec import load_spec
+from autopilot.tools.campaign_spec import RunSpec, load_spec
 
 
 def _hop(tmp: Path) -> Path:
@@ -70,6 +74,31 @@ def _comparable(rows: list[dict[str, object]]) -> list[dict[str, object]]:
     ]
 
 
+class _TickedVehicle:
+    """The vehicle a campaign built, ticked through ``tick``: the compiled Vehicle's methods
+    cannot be replaced, so a test wraps the vehicle instead (everything else is its own)."""
+
+    def __init__(self, inner: Vehicle, tick: Callable[[Vehicle], None]) -> None:
+        self._inner = inner
+        self._tick = tick
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.__dict__["_inner"], name)
+
+    def tick(self) -> None:
+        self._tick(self._inner)
+
+
+def _built_with_tick(tick: Callable[[Vehicle], None]) -> Callable[[RunSpec], Vehicle]:
+    """``campaign_run._build`` whose vehicles advance through ``tick``."""
+    build = campaign_run._build
+
+    def built(run: RunSpec) -> Vehicle:
+        return _TickedVehicle(build(run), tick)  # type: ignore[return-value]
+
+    return built
+
+
 def test_forty_runs_on_two_workers_rerun_skips_them_and_local_ray_gives_the_same_table(
     tmp_path: Path,
 ) -> None:
@@ -94,18 +123,16 @@ def test_forty_runs_on_two_workers_rerun_skips_them_and_local_ray_gives_the_same
 def test_a_crashing_run_is_a_failed_row_and_the_campaign_goes_on(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from autopilot.sitl.vehicle import Vehicle
     from autopilot.tools.campaign_spec import vehicle_seed
 
     doomed = vehicle_seed(3, 1)
-    tick = Vehicle.tick
 
-    def failing_tick(self: Vehicle) -> None:
-        if self.config.seed == doomed and self.now_us >= 2_000_000:
+    def failing_tick(v: Vehicle) -> None:
+        if v.config.seed == doomed and v.now_us >= 2_000_000:
             raise FloatingPointError("plant diverged")
-        tick(self)
+        v.tick()
 
-    monkeypatch.setattr(Vehicle, "tick", failing_tick)
+    monkeypatch.setattr(campaign_run, "_build", _built_with_tick(failing_tick))
     spec = _spec(tmp_path, "", head="seeds = 3\n", max_sim_s=3.0)
     res = run_campaign(spec, tmp_path / "out", workers=0, progress=False)
     status = [r["status"] for r in res.rows]
@@ -122,27 +149,26 @@ def test_a_dead_worker_fails_its_runs_without_writing_them_so_a_rerun_flies_them
     import multiprocessing
     import os
 
-    from autopilot.sitl.vehicle import Vehicle
     from autopilot.tools.campaign_spec import vehicle_seed
 
     if multiprocessing.get_start_method() != "fork":
-        pytest.skip("the patched tick reaches the workers only through fork")
+        pytest.skip("the patched build reaches the workers only through fork")
     doomed = vehicle_seed(3, 0)
-    tick = Vehicle.tick
+    build = campaign_run._build
 
-    def dying_tick(self: Vehicle) -> None:
-        if self.config.seed == doomed and self.now_us >= 1_000_000:
+    def dying_tick(v: Vehicle) -> None:
+        if v.config.seed == doomed and v.now_us >= 1_000_000:
             os._exit(3)  # the worker process dies (as killed by the OOM killer)
-        tick(self)
+        v.tick()
 
-    monkeypatch.setattr(Vehicle, "tick", dying_tick)
+    monkeypatch.setattr(campaign_run, "_build", _built_with_tick(dying_tick))
     spec = _spec(tmp_path, "", head="seeds = 3\n", max_sim_s=2.0)
     first = run_campaign(spec, tmp_path / "out", workers=2, progress=False)
     lost = [r for r in first.rows if r["status"] != "ok"]
     assert first.rows[0] in lost
     assert str(first.rows[0]["error"]).startswith("worker: BrokenProcessPool")
     assert not (tmp_path / "out" / "runs" / str(first.rows[0]["run_id"]) / "row.json").exists()
-    monkeypatch.setattr(Vehicle, "tick", tick)
+    monkeypatch.setattr(campaign_run, "_build", build)
     again = run_campaign(spec, tmp_path / "out", workers=2, progress=False)
     assert (again.flown, again.skipped) == (len(lost), 3 - len(lost))
     assert [r["status"] for r in again.rows] == ["ok"] * 3

@@ -260,13 +260,7 @@ def _cmd(v: Vehicle, cmd: int, *params: float) -> int:
 def fly_fire_tracking(seed: int = 0) -> TrackingRun:
     v = Vehicle(VehicleConfig(links=1, seed=seed, scenario=load_scenario(FIRE_SURVEY)))
     texts: list[str] = []
-    say = v.broadcast_statustext
-
-    def heard(severity: int, text: str) -> None:  # every STATUSTEXT the vehicle sends
-        texts.append(text)
-        say(severity, text)
-
-    v.broadcast_statustext = heard  # type: ignore[method-assign]
+    v.text_listeners.append(lambda _severity, text: texts.append(text))  # every STATUSTEXT
     while v.commander.arming_refusal(v.estimate, v.now_us) is not None:
         v.run_for(0.5)
     assert _cmd(v, ARM, 1.0) == ACCEPTED

@@ -54,7 +54,7 @@ def test_times_must_increase_and_be_flyable() -> None:
 def fly(items: tuple[MissionItem, ...], seconds: float, texts: list[str] | None = None) -> Vehicle:
     v = Vehicle(VehicleConfig(scenario=load_scenario("sim/scenarios/open_field.toml")))
     if texts is not None:  # every STATUSTEXT the vehicle broadcasts
-        v.broadcast_statustext = lambda severity, text: texts.append(text)  # type: ignore[method-assign]
+        v.text_listeners.append(lambda severity, text: texts.append(text))
     v.missions.replace(MISSION_TYPE_MISSION, items)
     v.commander.on_mission_stored(items)
     v.run_for(1.0)
