@@ -25,6 +25,7 @@ COMPILED_FILES: tuple[str, ...] = (
     "autopilot/sitl/flight_log.py",
     "autopilot/sitl/payload_sim.py",
     "autopilot/sitl/telemetry_adapter.py",
+    "autopilot/sitl/truth_override.py",
     "autopilot/sitl/vehicle.py",
     "sim/battery.py",
     "sim/battery_monitor.py",
@@ -43,8 +44,9 @@ COMPILED_FILES: tuple[str, ...] = (
 )
 """The hot parts of ``sim`` (called every tick; ``world`` also because its World extends the
 compiled ObstacleField), the vehicle's per-tick path (``vehicle``: the composition root's
-``tick``/outer loop, with the flight log and payload devices it calls at 50 Hz) and the
-runner's per-tick telemetry view."""
+``tick``/outer loop, with the flight log and payload devices it calls at 50 Hz;
+``truth_override`` so the vehicle's ``NavEstimator | TruthOverride`` calls dispatch natively
+instead of by name) and the runner's per-tick telemetry view."""
 
 EXCLUDED: tuple[str, ...] = (
     "autopilot/lib/accelerators.py",

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from autopilot.commander.px4_modes import FlightMode
 from autopilot.lib.rotation import euler_from_quat
 
 if TYPE_CHECKING:
@@ -118,6 +119,9 @@ class FlightLog:
         """Rows already written to the stream (not in :attr:`rows`)."""
         self._stream_path: Path | None = None
         self._sink: BinaryIO | None = None
+        self._mode: FlightMode | None = None
+        """The commander's mode at the last row, and its custom_mode (a float, as logged)."""
+        self._custom_mode = 0.0
 
     @property
     def n_rows(self) -> int:
@@ -129,39 +133,52 @@ class FlightLog:
         return self._stream_path
 
     def append(self, now_us: int, v: Vehicle) -> None:
+        """One row (at the outer rate, 50 Hz). Written as one flat tuple display with every
+        vector unpacked by name: compiled, that is one tuple of boxed floats, where starred
+        parts build a temporary list and tuples (~3x the cost)."""
         s = v.plant
         est = v.estimate
-        sp = v.setpoint.pos_ned_m
+        setpoint = v.setpoint
         roll, pitch, yaw = euler_from_quat(s.quat_wxyz)
         c = v.commander
+        mode = c.mode
+        if mode is not self._mode:  # custom_mode depends on the mode only (an Enum lookup)
+            self._mode = mode
+            self._custom_mode = float(c.custom_mode)
         fix = v.gnss
+        n, e, d = s.pos_ned_m
+        vn, ve, vd = s.vel_ned_m_s
+        en, ee, ed = est.pos_ned_m
+        evn, eve, evd = est.vel_ned_m_s
+        spn, spe, spd = setpoint.pos_ned_m
+        svn, sve, svd = setpoint.vel_ned_m_s
+        r1, r2, r3, r4, r5, r6 = s.rotor_rad_s
+        wind = v.wind_ned_m_s
         self.rows.append(
             (
                 now_us * 1e-6,
-                *s.pos_ned_m,
-                *s.vel_ned_m_s,
-                roll,
-                pitch,
-                yaw,
-                *est.pos_ned_m,
-                *sp,
-                *s.rotor_rad_s,
+                n, e, d,
+                vn, ve, vd,
+                roll, pitch, yaw,
+                en, ee, ed,
+                spn, spe, spd,
+                r1, r2, r3, r4, r5, r6,
                 s.battery_voltage_v,
                 s.battery_current_a,
-                float(c.custom_mode),
+                self._custom_mode,
                 1.0 if c.armed else 0.0,
                 float(c.mission_seq_current),
                 1.0 if s.on_ground else 0.0,
-                *est.vel_ned_m_s,
-                *v.setpoint.vel_ned_m_s,
+                evn, eve, evd,
+                svn, sve, svd,
                 float(fix.fix_type) if fix is not None else 0.0,
                 float(fix.satellites) if fix is not None else 0.0,
                 fix.eph_m if fix is not None else math.nan,
                 fix.hdop if fix is not None else math.nan,
-                v.wind_ned_m_s[0],
-                v.wind_ned_m_s[1],
+                wind[0],
+                wind[1],
             )
-        )
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ streaming
     def open_stream(self, directory: Path) -> Path:

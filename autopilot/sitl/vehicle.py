@@ -230,7 +230,6 @@ class Vehicle:
         self.commander.commands.path_check = partial(path_through_obstacle, obstacles)
         self.vibration = VibrationMonitor(FAST_DT_S)
         """The stack's vibration and clipping check on every IMU sample (VIBRATION)."""
-        self._vib_push = self.vibration.push
         self.telemetry = VehicleTelemetry(StackTelemetryView(self, self.vibration))
         self.gimbal_manager = GimbalManager(self.payload.gimbal, lambda: self.estimate.yaw_rad)
         """Gimbal Protocol v2 on the autopilot's component (MAVSDK's gimbal plugin)."""
@@ -326,7 +325,7 @@ class Vehicle:
         sensors = self.sensors
         imu = sensors.imu(s, now)
         self.imu = imu
-        self._vib_push(imu)
+        self.vibration.push(imu)
         estimator = self.estimator
         estimator.advance(now, imu)
         fix = self.gnss_receiver.gnss(s, now)
@@ -376,7 +375,7 @@ class Vehicle:
 
     def _outer_loop(self, est: Estimate, now: int) -> None:
         was_armed = self.commander.armed
-        was_mode = self.commander.custom_mode
+        was_mode = self.commander.mode  # the member, not custom_mode (an Enum lookup)
         airborne = self.commander.armed and not self.commander.landed
         breach = self.geofence.update(
             est.pos_ned_m, est.vel_ned_m_s, now, self.commander.home_ned_m, airborne
@@ -388,7 +387,7 @@ class Vehicle:
         if self.commander.armed and not was_armed:
             self.cascade.reset()
         self.cascade.armed = self.commander.armed
-        if self.commander.armed != was_armed or self.commander.custom_mode != was_mode:
+        if self.commander.armed != was_armed or self.commander.mode is not was_mode:
             self._announce_state(now)  # a failsafe's mode change reaches clients at once
         hte = self.hover_thrust_estimator
         if not self.commander.armed:
