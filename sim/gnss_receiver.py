@@ -27,7 +27,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Final, Protocol
 
 import numpy as np
 
@@ -68,7 +68,7 @@ Vec3 = tuple[float, float, float]
 NO_FIX_DOP = 99.99
 """DOP reported without a fix (NMEA's largest); finite so MAVLink packing never fails."""
 NO_FIX_ACCURACY_M = 999.0
-_SQRT_HALF = math.sqrt(0.5)
+_SQRT_HALF: Final = math.sqrt(0.5)
 
 
 @dataclass(frozen=True, slots=True)

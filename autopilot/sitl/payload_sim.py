@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Final
 
 import numpy as np
 
@@ -30,9 +31,9 @@ from sim.thermal_camera import (
     save_truth_csv,
 )
 
-GIMBAL_STEP_US = 20_000
+GIMBAL_STEP_US: Final = 20_000
 """The gimbal device's control period (it reports its angles then, when they changed)."""
-_GIMBAL_STEP_S = GIMBAL_STEP_US * 1e-6
+_GIMBAL_STEP_S: Final = GIMBAL_STEP_US * 1e-6
 TRUTH_FILE = "detections_truth.csv"
 
 Vec3 = tuple[float, float, float]

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
@@ -112,14 +112,17 @@ from sim.world import World
 if TYPE_CHECKING:
     from autopilot.sitl.shared_world import SharedWorld
 
-MAV_COMP_ID_AUTOPILOT1 = 1
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_DO_SET_MODE = 176
-MAV_CMD_NAV_LAND = 21
-MAV_TYPE_GCS = 6
-SEV_CRITICAL = 2
-BATTERY_REPORT_HZ = 5
+# Final: compiled, a literal is inlined instead of looked up in the module dict per use
+MAV_COMP_ID_AUTOPILOT1: Final = 1
+MAV_CMD_COMPONENT_ARM_DISARM: Final = 400
+MAV_CMD_DO_SET_MODE: Final = 176
+MAV_CMD_NAV_LAND: Final = 21
+MAV_TYPE_GCS: Final = 6
+SEV_CRITICAL: Final = 2
+BATTERY_REPORT_HZ: Final = 5
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""Not Final: as a Final float tuple, mypyc 2.4 raised NameError ("value for final name
+was not set") when the compiled tick read it."""
 
 
 class Vehicle:

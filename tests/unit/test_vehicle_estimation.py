@@ -122,7 +122,9 @@ class GlitchingReceiver:
 def test_a_20_m_gnss_glitch_does_not_move_the_estimate(tmp_path: Path) -> None:
     v = hovering(tmp_path)
     t0 = v.now_us + 1_000_000
-    v.gnss_receiver = GlitchingReceiver(v.gnss_receiver, t0, t0 + 5_000_000, 20.0)  # type: ignore[assignment]
+    rx = v.gnss_receiver
+    assert isinstance(rx, GnssReceiver)  # healthy: no failure wrapper yet
+    v.gnss_receiver = GlitchingReceiver(rx, t0, t0 + 5_000_000, 20.0)
     worst = 0.0
     healthy_during: list[bool] = []
     for k in range(8 * 50):  # 1 s before, 5 s of glitch, 2 s after
