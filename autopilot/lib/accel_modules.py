@@ -25,10 +25,17 @@ COMPILED_FILES: tuple[str, ...] = (
     "autopilot/mavlink/codec.py",
     "autopilot/mavlink/endpoint.py",
     "autopilot/mavlink/telemetry_scheduler.py",
+    "autopilot/sitl/flight_log.py",
+    "autopilot/sitl/payload_sim.py",
     "autopilot/sitl/telemetry_adapter.py",
+    "autopilot/sitl/truth_override.py",
+    "autopilot/sitl/vehicle.py",
     "sim/battery.py",
     "sim/battery_monitor.py",
     "sim/esc_telemetry.py",
+    "sim/collision.py",
+    "sim/gimbal.py",
+    "sim/gnss_receiver.py",
     "sim/ground.py",
     "sim/plant.py",
     "sim/rigid_body.py",
@@ -39,7 +46,10 @@ COMPILED_FILES: tuple[str, ...] = (
     "sim/world.py",
 )
 """The hot parts of ``sim`` (called every tick; ``world`` also because its World extends the
-compiled ObstacleField), the runner's per-tick telemetry view, and the link's per-tick path
+compiled ObstacleField), the vehicle's per-tick path (``vehicle``: the composition root's
+``tick``/outer loop, with the flight log and payload devices it calls at 50 Hz;
+``truth_override`` so the vehicle's ``NavEstimator | TruthOverride`` calls dispatch natively
+instead of by name), the runner's per-tick telemetry view, and the link's per-tick path
 (endpoint ``outgoing``, its stream scheduler, the frame encoder)."""
 
 HOT_FILES: tuple[str, ...] = (
@@ -56,7 +66,10 @@ HOT_FILES: tuple[str, ...] = (
     "sim/plant.py",
     "sim/rigid_body.py",
     "sim/rotors.py",
+    "sim/collision.py",
+    "sim/gnss_receiver.py",
     "sim/sensors.py",
+    "autopilot/sitl/vehicle.py",
 )
 """Of the compiled modules, those whose code runs on every 250 Hz tick: built at -O2, the
 rest at -O1 (half the compile time, ~2 % slower; setup.py)."""

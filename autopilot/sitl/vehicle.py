@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
@@ -103,7 +103,7 @@ from autopilot.sitl.vehicle_config import (
 from sim.battery_monitor import BatteryMonitor
 from sim.collision import Collision, ObstacleContact
 from sim.esc_telemetry import EscTelemetry
-from sim.gnss_receiver import GnssReceiver
+from sim.gnss_receiver import GnssReceiver, GnssSource
 from sim.plant import PlantState, initial_state, stepper
 from sim.sensors import SampleSource, SensorSuite
 from sim.wind import WindModel, scenario_wind_params
@@ -112,14 +112,17 @@ from sim.world import World
 if TYPE_CHECKING:
     from autopilot.sitl.shared_world import SharedWorld
 
-MAV_COMP_ID_AUTOPILOT1 = 1
-MAV_CMD_COMPONENT_ARM_DISARM = 400
-MAV_CMD_DO_SET_MODE = 176
-MAV_CMD_NAV_LAND = 21
-MAV_TYPE_GCS = 6
-SEV_CRITICAL = 2
-BATTERY_REPORT_HZ = 5
+# Final: compiled, a literal is inlined instead of looked up in the module dict per use
+MAV_COMP_ID_AUTOPILOT1: Final = 1
+MAV_CMD_COMPONENT_ARM_DISARM: Final = 400
+MAV_CMD_DO_SET_MODE: Final = 176
+MAV_CMD_NAV_LAND: Final = 21
+MAV_TYPE_GCS: Final = 6
+SEV_CRITICAL: Final = 2
+BATTERY_REPORT_HZ: Final = 5
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+"""Not Final: as a Final float tuple, mypyc 2.4 raised NameError ("value for final name
+was not set") when the compiled tick read it."""
 
 
 class Vehicle:
@@ -149,7 +152,9 @@ class Vehicle:
         self.world = World(scenario)
         self.obstacle_contact = ObstacleContact(scenario.obstacles, self.world.terrain_height_m)
         """The plant's contact with the world's obstacles (roofs are ground, walls stop)."""
-        self.gnss_receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
+        receiver = GnssReceiver(config.gnss, self.world, np.random.default_rng(gnss_seed))
+        self.gnss_receiver: GnssSource = receiver
+        """The receiver, or a wrapper around it once a GPS failure is injected."""
         self.plant: PlantState = initial_state(config.vehicle)
         if config.spawn_ned_m != (0.0, 0.0):  # a fleet's vehicle, standing apart
             sn, se = config.spawn_ned_m
@@ -202,7 +207,7 @@ class Vehicle:
         self.missions = MissionStore()
         self.geofence = GeofenceMonitor(self.params)
         self.nav_map = nav_map_from_scenario(
-            scenario, self.gnss_receiver.constellation, config.gnss.elevation_mask_deg
+            scenario, receiver.constellation, config.gnss.elevation_mask_deg
         )
         """The stack's a-priori map (obstacles, zones, degraded areas, almanac)."""
         self.commander.commands.ground_height_m = self.nav_map.field.terrain_height_m
@@ -228,7 +233,6 @@ class Vehicle:
         self.commander.commands.path_check = partial(path_through_obstacle, obstacles)
         self.vibration = VibrationMonitor(FAST_DT_S)
         """The stack's vibration and clipping check on every IMU sample (VIBRATION)."""
-        self._vib_push = self.vibration.push
         self.telemetry = VehicleTelemetry(StackTelemetryView(self, self.vibration))
         self.gimbal_manager = GimbalManager(self.payload.gimbal, lambda: self.estimate.yaw_rad)
         """Gimbal Protocol v2 on the autopilot's component (MAVSDK's gimbal plugin)."""
@@ -324,7 +328,7 @@ class Vehicle:
         sensors = self.sensors
         imu = sensors.imu(s, now)
         self.imu = imu
-        self._vib_push(imu)
+        self.vibration.push(imu)
         estimator = self.estimator
         estimator.advance(now, imu)
         fix = self.gnss_receiver.gnss(s, now)
@@ -374,7 +378,7 @@ class Vehicle:
 
     def _outer_loop(self, est: Estimate, now: int) -> None:
         was_armed = self.commander.armed
-        was_mode = self.commander.custom_mode
+        was_mode = self.commander.mode  # the member, not custom_mode (an Enum lookup)
         airborne = self.commander.armed and not self.commander.landed
         breach = self.geofence.update(
             est.pos_ned_m, est.vel_ned_m_s, now, self.commander.home_ned_m, airborne
@@ -386,7 +390,7 @@ class Vehicle:
         if self.commander.armed and not was_armed:
             self.cascade.reset()
         self.cascade.armed = self.commander.armed
-        if self.commander.armed != was_armed or self.commander.custom_mode != was_mode:
+        if self.commander.armed != was_armed or self.commander.mode is not was_mode:
             self._announce_state(now)  # a failsafe's mode change reaches clients at once
         hte = self.hover_thrust_estimator
         if not self.commander.armed:
