@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import json
 import signal
 import sys
@@ -410,6 +411,9 @@ def run_until_stopped(runner: Stoppable[T_co], instances: str) -> T_co:
                 loop.add_signal_handler(sig, runner.stop, f"signal {sig.name}")
         return await runner.run()
 
+    # everything built so far (modules, the vehicle, its maps) lives as long as the process:
+    # out of the collector's sight, the per-tick collections scan only what ticks allocate
+    gc.freeze()
     try:
         return asyncio.run(main())
     except PortInUseError as exc:
