@@ -15,13 +15,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
 from autopilot.msg.power import BatteryMonitorSample
 from sim.plant import PlantState
 
-_ADC_VOLT_PER_COUNT = 3.3 / 4096.0
+_ADC_VOLT_PER_COUNT: Final = 3.3 / 4096.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import Final
 
 from autopilot.lib.obstacle_field import Obstacle
 from autopilot.lib.polygon import point_in_polygon
@@ -35,15 +36,15 @@ from sim.plant import PlantState
 
 Vec3 = tuple[float, float, float]
 
-CELL_M = 10.0
+CELL_M: Final = 10.0
 """Spatial hash cell (metres): footprints are tens of metres, a step is centimetres."""
-TOP_TOL_M = 1e-6
+TOP_TOL_M: Final = 1e-6
 """A vehicle resting on a top is at exactly -top (the plant sets d = ground_d)."""
-CEILING_MARGIN_M = 1.0
+CEILING_MARGIN_M: Final = 1.0
 """Above the highest top by this much nothing can be touched within one step."""
-STRUCK_ALL_MOTORS = 0x3F
+STRUCK_ALL_MOTORS: Final = 0x3F
 """A side impact breaks every propeller (bit i = rotor i+1), as the plant's failure mask."""
-REPEAT_AFTER_US = 1_000_000
+REPEAT_AFTER_US: Final = 1_000_000
 """Contact with the same obstacle is reported again only after this long without it."""
 
 

@@ -20,6 +20,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from math import floor
+from typing import Final
 
 import numpy as np
 
@@ -27,8 +28,8 @@ from autopilot.msg.power import Esc6, EscStatus
 from sim.plant import PlantState
 from sim.vehicle_params import VehicleParams
 
-RAD_S_TO_RPM = 60.0 / (2.0 * math.pi)
-N_ESC = 6
+RAD_S_TO_RPM: Final = 60.0 / (2.0 * math.pi)
+N_ESC: Final = 6
 
 
 @dataclass(frozen=True, slots=True)

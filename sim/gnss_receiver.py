@@ -65,9 +65,9 @@ __all__ = [
 
 Vec3 = tuple[float, float, float]
 
-NO_FIX_DOP = 99.99
+NO_FIX_DOP: Final = 99.99
 """DOP reported without a fix (NMEA's largest); finite so MAVLink packing never fails."""
-NO_FIX_ACCURACY_M = 999.0
+NO_FIX_ACCURACY_M: Final = 999.0
 _SQRT_HALF: Final = math.sqrt(0.5)
 
 

@@ -27,11 +27,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Final
 
 from sim.vehicle_params import VehicleParams
 
-ROTOR_COUNT = 6
-_S3 = math.sqrt(3.0) / 2.0
+ROTOR_COUNT: Final = 6
+_S3: Final = math.sqrt(3.0) / 2.0
 ROTOR_X_PER_ARM: tuple[float, ...] = (_S3, 0.0, -_S3, -_S3, 0.0, _S3)
 """x_i / l for rotors 1..6 (index 0 is rotor 1)."""
 ROTOR_Y_PER_ARM: tuple[float, ...] = (0.5, 1.0, 0.5, -0.5, -1.0, -0.5)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Final, Protocol
 
 import numpy as np
 
@@ -35,9 +35,9 @@ Vec3 = tuple[float, float, float]
 
 
 # ISA troposphere (ICAO Doc 7488): p = p0 (1 - L h / T0)^(g M / (R L))
-ISA_P0_PA = 101325.0
-ISA_T0_K = 288.15
-ISA_LAPSE_K_M = 0.0065
+ISA_P0_PA: Final = 101325.0
+ISA_T0_K: Final = 288.15
+ISA_LAPSE_K_M: Final = 0.0065
 ISA_EXPONENT = GRAVITY_M_S2 * 0.0289644 / (8.31446 * ISA_LAPSE_K_M)  # = 5.2559
 
 
@@ -158,7 +158,7 @@ def _gauss_markov_coeffs(dt_s: float, corr_time_s: float, sigma: float) -> tuple
     return phi, sigma * math.sqrt(max(0.0, 1.0 - phi * phi))
 
 
-_BIAS_UPDATE_US = 100_000
+_BIAS_UPDATE_US: Final = 100_000
 """IMU biases wander over minutes; updating them every 0.1 s is plenty and cheap."""
 
 

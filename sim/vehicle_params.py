@@ -14,9 +14,9 @@ import math
 import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Final
 
-GRAVITY_M_S2 = 9.80665
+GRAVITY_M_S2: Final = 9.80665
 """Standard gravity (the plant, the sensors and the tests share this one value)."""
 
 

@@ -24,22 +24,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
 Vec3 = tuple[float, float, float]
 
-FT_M = 0.3048
-KNOT_M_S = 0.514444
-W20_LIGHT_M_S = 15.0 * KNOT_M_S
+FT_M: Final = 0.3048
+KNOT_M_S: Final = 0.514444
+W20_LIGHT_M_S: Final = 15.0 * KNOT_M_S
 """MIL-F-8785C wind speed at 20 ft for light turbulence (15 kt = 7.7 m/s)."""
-W20_MODERATE_M_S = 30.0 * KNOT_M_S
-W20_SEVERE_M_S = 45.0 * KNOT_M_S
-_H_MIN_FT = 10.0
+W20_MODERATE_M_S: Final = 30.0 * KNOT_M_S
+W20_SEVERE_M_S: Final = 45.0 * KNOT_M_S
+_H_MIN_FT: Final = 10.0
 """Below 10 ft the model's L_w = h collapses; MATLAB's Dryden blocks hold it at 10 ft too."""
-_H_MAX_FT = 1000.0
+_H_MAX_FT: Final = 1000.0
 """Top of the low-altitude model (above it MIL-F-8785C switches to the medium/high model)."""
-_RECOMPUTE_REL = 0.01
+_RECOMPUTE_REL: Final = 0.01
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,8 +153,8 @@ def second_order_coeffs(tau_s: float, dt_s: float) -> tuple[float, float, float,
     return phi, math.sqrt(2.0) * a * dt_s, l11, l21, l22
 
 
-_C_U1 = math.sqrt(1.5)
-_C_U2 = 0.5 * (1.0 - math.sqrt(3.0))
+_C_U1: Final = math.sqrt(1.5)
+_C_U2: Final = 0.5 * (1.0 - math.sqrt(3.0))
 
 
 class WindModel:
@@ -290,11 +291,11 @@ class WindModel:
         return c * tu_m - s * tv_m, s * tu_m + c * tv_m, s_w * (_C_U1 * w1 + _C_U2 * w2)
 
 
-GUST_DURATION_S = 4.0
+GUST_DURATION_S: Final = 4.0
 """Length of a scenario's random gusts (a 1-cos gust of a few seconds, as in the
 certification gust shapes for slow vehicles)."""
-_GUST_HORIZON_S = 4 * 3600.0
-_MAX_GUSTS = 10_000
+_GUST_HORIZON_S: Final = 4 * 3600.0
+_MAX_GUSTS: Final = 10_000
 
 
 def scenario_wind_params(

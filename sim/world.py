@@ -23,7 +23,7 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.lib.gnss_geometry import map_grid
@@ -76,7 +76,7 @@ Vec3 = tuple[float, float, float]
 GNSS_SYSTEMS = ("gps", "galileo", "glonass", "beidou")
 """Constellations a scenario's ``[gnss] constellations`` may list; the default is all four,
 a modern multi-constellation receiver (u-blox M9/F9). ``["gps"]`` is the GPS-only receiver."""
-DEFAULT_SCENARIO = "open_field"
+DEFAULT_SCENARIO: Final = "open_field"
 """The shipped scenario flown without ``--scenario``: open sky, as PX4 SITL's empty world."""
 
 TURBULENCE_W20_M_S = {"none": 0.0, "light": 7.7, "moderate": 15.4, "severe": 23.1}

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Final
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.mavlink.events import CommandRequest
@@ -21,20 +22,20 @@ Vec3 = tuple[float, float, float]
 GroundHeight = Callable[[float, float], float]
 """Ground height in metres up from home's ground at (north_m, east_m): the nav map's terrain."""
 
-INT32_MAX_F = 2147483647.0  # COMMAND_INT x/y "use current position"
+INT32_MAX_F: Final = 2147483647.0  # COMMAND_INT x/y "use current position"
 NAN_AS_INT = float(0x7FF80000)  # a float NaN's bits sent in an int32 field (PX4 denies it)
-LAT_MAX_DEG = 90.0
-LON_MAX_DEG = 180.0
-ALT_MAX_ABOVE_HOME_M = 10_000.0
+LAT_MAX_DEG: Final = 90.0
+LON_MAX_DEG: Final = 180.0
+ALT_MAX_ABOVE_HOME_M: Final = 10_000.0
 """The highest altitude a target may have above home's ground: GF_MAX_VER_DIST's own maximum."""
 
 # MAV_FRAME values that carry a global position, and what their z is measured from
-FRAME_GLOBAL = 0
-FRAME_GLOBAL_RELATIVE_ALT = 3
-FRAME_GLOBAL_INT = 5
-FRAME_GLOBAL_RELATIVE_ALT_INT = 6
-FRAME_GLOBAL_TERRAIN_ALT = 10
-FRAME_GLOBAL_TERRAIN_ALT_INT = 11
+FRAME_GLOBAL: Final = 0
+FRAME_GLOBAL_RELATIVE_ALT: Final = 3
+FRAME_GLOBAL_INT: Final = 5
+FRAME_GLOBAL_RELATIVE_ALT_INT: Final = 6
+FRAME_GLOBAL_TERRAIN_ALT: Final = 10
+FRAME_GLOBAL_TERRAIN_ALT_INT: Final = 11
 AMSL_FRAMES = frozenset({FRAME_GLOBAL, FRAME_GLOBAL_INT})
 RELATIVE_FRAMES = frozenset({FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT})
 TERRAIN_FRAMES = frozenset({FRAME_GLOBAL_TERRAIN_ALT, FRAME_GLOBAL_TERRAIN_ALT_INT})

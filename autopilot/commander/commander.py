@@ -17,6 +17,7 @@ The collaborators act on the vehicle through ``_switch``, ``_arm``, ``_disarm`` 
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.commander.arming import EstimatorFault, arming_refusal, no_estimator_fault
 from autopilot.commander.commands import CommandHandler, reject
@@ -56,17 +57,17 @@ from autopilot.params.registry import ParamStore
 from autopilot.payload.fire_tracking import DetectionSource, FollowTargetTask, GimbalPort
 
 Vec3 = tuple[float, float, float]
-NAN = math.nan
+NAN: Final = math.nan
 
 # MAV_STATE, MAV_LANDED_STATE
-MAV_STATE_STANDBY = 3
-MAV_STATE_ACTIVE = 4
-LANDED_ON_GROUND = 1
-LANDED_IN_AIR = 2
-LANDED_TAKEOFF = 3
-LANDED_LANDING = 4
+MAV_STATE_STANDBY: Final = 3
+MAV_STATE_ACTIVE: Final = 4
+LANDED_ON_GROUND: Final = 1
+LANDED_IN_AIR: Final = 2
+LANDED_TAKEOFF: Final = 3
+LANDED_LANDING: Final = 4
 
-DT_MAX_S = 0.2
+DT_MAX_S: Final = 0.2
 
 
 def _finite(v: float) -> bool:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 from autopilot.commander.command_checks import (
     INT32_MAX_F,
@@ -45,34 +45,34 @@ if TYPE_CHECKING:
     from autopilot.commander.commander import Commander
 
 Vec3 = tuple[float, float, float]
-NAN = math.nan
+NAN: Final = math.nan
 
 # MAV_CMD handled here
-CMD_NAV_WAYPOINT = 16
-CMD_NAV_RETURN_TO_LAUNCH = 20
-CMD_NAV_LAND = 21
-CMD_NAV_TAKEOFF = 22
-CMD_DO_ORBIT = 34
-CMD_DO_SET_MODE = 176
-CMD_DO_CHANGE_SPEED = 178
-CMD_DO_SET_HOME = 179
-CMD_DO_FLIGHTTERMINATION = 185
-CMD_DO_REPOSITION = 192
-CMD_DO_PAUSE_CONTINUE = 193
-CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
-CMD_MISSION_START = 300
-CMD_COMPONENT_ARM_DISARM = 400
+CMD_NAV_WAYPOINT: Final = 16
+CMD_NAV_RETURN_TO_LAUNCH: Final = 20
+CMD_NAV_LAND: Final = 21
+CMD_NAV_TAKEOFF: Final = 22
+CMD_DO_ORBIT: Final = 34
+CMD_DO_SET_MODE: Final = 176
+CMD_DO_CHANGE_SPEED: Final = 178
+CMD_DO_SET_HOME: Final = 179
+CMD_DO_FLIGHTTERMINATION: Final = 185
+CMD_DO_REPOSITION: Final = 192
+CMD_DO_PAUSE_CONTINUE: Final = 193
+CMD_PREFLIGHT_REBOOT_SHUTDOWN: Final = 246
+CMD_MISSION_START: Final = 300
+CMD_COMPONENT_ARM_DISARM: Final = 400
 # camera and gimbal commands the commander accepts and counts when it is used alone; the
 # vehicle hands the ones its payload flies (autopilot/payload/payload.py) to the payload first
 PAYLOAD_COMMANDS = frozenset({203, 206, 530, 1000, 1001, 2000, 2001, 2500, 2501})
 
-FORCE_MAGIC = 21196  # ARM_DISARM param2: arm without checks / disarm in the air (kill)
+FORCE_MAGIC: Final = 21196  # ARM_DISARM param2: arm without checks / disarm in the air (kill)
 
-ORBIT_DEFAULT_RADIUS_M = 10.0
-ORBIT_MIN_RADIUS_M = 1.0  # PX4 FlightTaskOrbit's _radius_min
-ORBIT_DEFAULT_SPEED_M_S = 1.0  # PX4 FlightTaskOrbit's default tangential speed
+ORBIT_DEFAULT_RADIUS_M: Final = 10.0
+ORBIT_MIN_RADIUS_M: Final = 1.0  # PX4 FlightTaskOrbit's _radius_min
+ORBIT_DEFAULT_SPEED_M_S: Final = 1.0  # PX4 FlightTaskOrbit's default tangential speed
 SPEED_TYPES_HORIZONTAL = (0.0, 1.0)  # SPEED_TYPE_AIRSPEED, _GROUNDSPEED (climb/descent: no)
-GROUND_NOISE_M = 1.0
+GROUND_NOISE_M: Final = 1.0
 """How far the estimate may sit under the map's ground while landed: a target at the current
 altitude (z NaN) is refused only when deeper than this."""
 

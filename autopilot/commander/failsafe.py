@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
-from typing import Literal
+from typing import Final, Literal
 
 from autopilot.commander.params import (
     DLL_DISABLED,
@@ -81,7 +81,7 @@ class BatteryLevel(IntEnum):
     EMERGENCY = 3
 
 
-BATTERY_RECOVERY_MARGIN = 0.02
+BATTERY_RECOVERY_MARGIN: Final = 0.02
 """The level eases only once the charge is this far above its threshold: a noisy battery
 model must not announce "low" at every sample. PX4 filters the charge estimate instead."""
 
@@ -165,7 +165,7 @@ class LinkMonitor:
         return False
 
 
-POSITION_PROBATION_US = 1_000_000
+POSITION_PROBATION_US: Final = 1_000_000
 """PX4 ``checkPosVelValidity``: a position that failed counts again only after passing
 continuously for 1 s."""
 

@@ -14,7 +14,7 @@ the switch itself is the commander's (``Commander._switch``), as it is for a com
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Final, Literal
 
 from autopilot.commander.failsafe import (
     ACTION_RANK,
@@ -44,8 +44,8 @@ from autopilot.params.registry import ParamStore
 if TYPE_CHECKING:
     from autopilot.commander.commander import Commander
 
-NAN = math.nan
-DEFAULT_POS_FS_EPH_M = 5.0  # PX4's COM_POS_FS_EPH default, when no module declares it
+NAN: Final = math.nan
+DEFAULT_POS_FS_EPH_M: Final = 5.0  # PX4's COM_POS_FS_EPH default, when no module declares it
 
 # what the battery levels say (PX4's commander_failsafe_enter_*_bat events) and how loud
 BATTERY_TEXTS: dict[BatteryLevel, tuple[int, str]] = {

@@ -17,6 +17,7 @@ its sensors (autopilot/commander/motor_failure_detector.py for motors).
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.mavlink.events import CommandRequest
 from autopilot.msg.commander_events import (
@@ -51,7 +52,7 @@ from autopilot.msg.fault import (
 )
 from autopilot.params.registry import ParamStore
 
-MAV_CMD_INJECT_FAILURE = 420
+MAV_CMD_INJECT_FAILURE: Final = 420
 
 UNIT_NAME: dict[int, str] = {
     FAILURE_UNIT_SENSOR_GYRO: "gyro",

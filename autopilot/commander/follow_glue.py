@@ -7,6 +7,8 @@ its gimbal — and steps the task, aiming the gimbal and collecting its texts.
 
 from __future__ import annotations
 
+from typing import Final
+
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.commander_events import SEV_INFO, Outbound, StatusText
 from autopilot.msg.estimate import Estimate
@@ -23,7 +25,7 @@ from autopilot.payload.fire_tracking import (
 )
 
 Vec3 = tuple[float, float, float]
-MAV_CMD_DO_MOUNT_CONTROL = 1000  # the gimbal command the task's aim is sent as
+MAV_CMD_DO_MOUNT_CONTROL: Final = 1000  # the gimbal command the task's aim is sent as
 
 
 class FollowGlue:

@@ -9,14 +9,15 @@ wherever the vehicle stopped.
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.msg.estimate import Estimate
 from autopilot.params.registry import ParamStore
 
-LIFTOFF_RISE_M = 0.3  # rise above the resting altitude that counts as airborne
-LOW_THRUST_FRACTION = 0.8  # of hover thrust: below it the vehicle is not holding itself up
-DISARMED_REST_SPEED_M_S = 1.0  # disarmed and slower than this: resting on the ground
-DEFAULT_HOVER_THRUST = 0.5
+LIFTOFF_RISE_M: Final = 0.3  # rise above the resting altitude that counts as airborne
+LOW_THRUST_FRACTION: Final = 0.8  # of hover thrust: below it the vehicle is not holding itself up
+DISARMED_REST_SPEED_M_S: Final = 1.0  # disarmed and slower than this: resting on the ground
+DEFAULT_HOVER_THRUST: Final = 0.5
 
 
 class LandDetector:

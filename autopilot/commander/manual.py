@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from autopilot.commander.px4_modes import FlightMode
 from autopilot.lib.geodesy import wrap_pi
@@ -22,10 +22,10 @@ from autopilot.msg.setpoint import ControlMode, Setpoint
 from autopilot.navigation.flight_tasks import VERTICAL_ACC_M_S2, stopping_point
 from autopilot.params.registry import ParamStore
 
-NAN = math.nan
-STICK_DEADZONE = 0.1  # PX4 MPC_HOLD_DZ: centred sticks inside this hold position
-LANDED_THROTTLE = 0.1  # on the ground, stick modes idle below this throttle
-ACRO_RATE_MAX_RAD_S = math.radians(220.0)
+NAN: Final = math.nan
+STICK_DEADZONE: Final = 0.1  # PX4 MPC_HOLD_DZ: centred sticks inside this hold position
+LANDED_THROTTLE: Final = 0.1  # on the ground, stick modes idle below this throttle
+ACRO_RATE_MAX_RAD_S: Final = math.radians(220.0)
 
 
 @dataclass(frozen=True, slots=True)

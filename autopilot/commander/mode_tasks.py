@@ -12,7 +12,7 @@ belongs to.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 from autopilot.commander.manual import Sticks, StickTask
 from autopilot.commander.onboard_trajectory import OnboardTrajectory
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from autopilot.commander.commander import Commander
 
 Vec3 = tuple[float, float, float]
-NAN = math.nan
+NAN: Final = math.nan
 
 
 def _finite(v: float) -> bool:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Final
 
 from autopilot.control.mixer import N_ROTORS, MixerGeometry
 from autopilot.msg.power import EscStatus
@@ -44,7 +45,7 @@ PARAMS: tuple[ParamDef, ...] = (
 
 _STOPPED = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
-SPEED_FRACTION = 0.35
+SPEED_FRACTION: Final = 0.35
 """A motor below this fraction of the speed its duty should give is "not turning".
 A healthy rotor spinning up from idle to full duty passes 35 % of its target within ~30 ms
 in this airframe's motor model, well inside FD_ACT_MOT_TOUT."""

@@ -6,39 +6,41 @@ MPC_LAND_SPEED, MPC_Z_VEL_MAX_* (autopilot/control/gains.py); the commander read
 
 from __future__ import annotations
 
+from typing import Final
+
 from autopilot.params.registry import ParamDef
 
 # COM_OBL_RC_ACT values (PX4 enumeration)
-OBL_POSITION = 0
-OBL_ALTITUDE = 1
-OBL_MANUAL = 2
-OBL_RETURN = 3
-OBL_LAND = 4
-OBL_HOLD = 5
-OBL_TERMINATE = 6
-OBL_DISARM = 7
+OBL_POSITION: Final = 0
+OBL_ALTITUDE: Final = 1
+OBL_MANUAL: Final = 2
+OBL_RETURN: Final = 3
+OBL_LAND: Final = 4
+OBL_HOLD: Final = 5
+OBL_TERMINATE: Final = 6
+OBL_DISARM: Final = 7
 
 # NAV_RCL_ACT values (PX4 enumeration)
-RCL_DISABLED = 0
-RCL_HOLD = 1
-RCL_RETURN = 2
-RCL_LAND = 3
-RCL_TERMINATE = 5
-RCL_DISARM = 6
+RCL_DISABLED: Final = 0
+RCL_HOLD: Final = 1
+RCL_RETURN: Final = 2
+RCL_LAND: Final = 3
+RCL_TERMINATE: Final = 5
+RCL_DISARM: Final = 6
 
 # NAV_DLL_ACT values (PX4 enumeration; 4 was the Outback Challenge mode, gone from PX4)
-DLL_DISABLED = 0
-DLL_HOLD = 1
-DLL_RETURN = 2
-DLL_LAND = 3
-DLL_TERMINATE = 5
-DLL_DISARM = 6
+DLL_DISABLED: Final = 0
+DLL_HOLD: Final = 1
+DLL_RETURN: Final = 2
+DLL_LAND: Final = 3
+DLL_TERMINATE: Final = 5
+DLL_DISARM: Final = 6
 
 # COM_LOW_BAT_ACT values (PX4 enumeration)
-LOW_BAT_WARNING = 0
-LOW_BAT_RETURN = 1
-LOW_BAT_LAND = 2
-LOW_BAT_RETURN_OR_LAND = 3
+LOW_BAT_WARNING: Final = 0
+LOW_BAT_RETURN: Final = 1
+LOW_BAT_LAND: Final = 2
+LOW_BAT_RETURN_OR_LAND: Final = 3
 
 PARAMS: tuple[ParamDef, ...] = (
     # --- arming / disarming -------------------------------------------------------------

@@ -19,25 +19,26 @@ whose constants PX4 has no parameters for, hence the ``HX_`` (hexsitl) names.
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.control.mixer import N_ROTORS, MixerGeometry
 from autopilot.params.registry import ParamDef, ParamStore
 
-GRAVITY_M_S2 = 9.80665
+GRAVITY_M_S2: Final = 9.80665
 
 # --- the default airframe (sim/default_vehicle.toml; its sources in sim/vehicle_params.py) ---
-_ARM_M = 0.243
-_KT_N_S2 = 8.54858e-6  # typhoon_h480.sdf motorConstant
-_KQ_NM_S2 = 1.368e-7  # 0.016 kT
-_WMAX_RAD_S = 880.0
-_MASS_KG = 2.02
-_S = _ARM_M * math.sqrt(3.0) / 2.0
+_ARM_M: Final = 0.243
+_KT_N_S2: Final = 8.54858e-6  # typhoon_h480.sdf motorConstant
+_KQ_NM_S2: Final = 1.368e-7  # 0.016 kT
+_WMAX_RAD_S: Final = 880.0
+_MASS_KG: Final = 2.02
+_S: Final = _ARM_M * math.sqrt(3.0) / 2.0
 _DEFAULT_PX = (_S, 0.0, -_S, -_S, 0.0, _S)
 _DEFAULT_PY = (_ARM_M / 2.0, _ARM_M, _ARM_M / 2.0, -_ARM_M / 2.0, -_ARM_M, -_ARM_M / 2.0)
 _DEFAULT_SPIN = (-1.0, 1.0, -1.0, 1.0, -1.0, 1.0)
-DEFAULT_CT_N = _KT_N_S2 * _WMAX_RAD_S**2
+DEFAULT_CT_N: Final = _KT_N_S2 * _WMAX_RAD_S**2
 """kT Ωmax² = 8.54858e-6 · 880² = 6.620 N per rotor at full command (PX4's default 6.5 N)."""
-DEFAULT_KM = _KQ_NM_S2 / _KT_N_S2
+DEFAULT_KM: Final = _KQ_NM_S2 / _KT_N_S2
 """kQ / kT = 1.368e-7 / 8.54858e-6 = 0.01600."""
 DEFAULT_THR_HOVER = _MASS_KG * GRAVITY_M_S2 / (N_ROTORS * DEFAULT_CT_N)
 """m g / Σ CT = 2.02 · 9.80665 / (6 · 6.620) = 19.81 / 39.72 = 0.4987."""

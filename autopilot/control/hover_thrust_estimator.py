@@ -18,11 +18,12 @@ velocity loop feeds forward, is added back to the measured acceleration (see ``u
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.msg.estimate import Estimate
 from autopilot.params.registry import ParamDef, ParamStore
 
-GRAVITY_M_S2 = 9.80665
+GRAVITY_M_S2: Final = 9.80665
 
 PARAMS: tuple[ParamDef, ...] = (
     ParamDef(
@@ -76,21 +77,21 @@ PARAMS: tuple[ParamDef, ...] = (
     ),
 )
 
-LPF_TIME_CONSTANT_S = 1.0
+LPF_TIME_CONSTANT_S: Final = 1.0
 """Low-pass of the residual and of the signed test ratio (PX4: _lpf_time_constant)."""
-NOISE_LEARNING_TIME_CONSTANT_S = 2.0
+NOISE_LEARNING_TIME_CONSTANT_S: Final = 2.0
 """Learning time of the acceleration variance (PX4: _noise_learning_time_constant)."""
-ACC_VAR_INIT_M2_S4 = 5.0
-ACC_VAR_MIN_M2_S4 = 1.0
-ACC_VAR_MAX_M2_S4 = 400.0
-HOVER_THRUST_MIN = 0.1
-HOVER_THRUST_MAX = 0.9
-VALID_VAR_MAX = 0.001
+ACC_VAR_INIT_M2_S4: Final = 5.0
+ACC_VAR_MIN_M2_S4: Final = 1.0
+ACC_VAR_MAX_M2_S4: Final = 400.0
+HOVER_THRUST_MIN: Final = 0.1
+HOVER_THRUST_MAX: Final = 0.9
+VALID_VAR_MAX: Final = 0.001
 """The estimate may be used once its variance is below this (std 0.032)..."""
-VALID_HOLD_US = 2_000_000
+VALID_HOLD_US: Final = 2_000_000
 """...continuously for this long (PX4's 2 s hysteresis); it becomes invalid at once."""
-LARGE_OFFSET_RATIO = 0.2
-BUMP_FACTOR = 1e3
+LARGE_OFFSET_RATIO: Final = 0.2
+BUMP_FACTOR: Final = 1e3
 
 
 class HoverThrustEstimator:

@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
 Duties6 = tuple[float, float, float, float, float, float]
-_SQRT3_2 = math.sqrt(3.0) / 2.0
-N_ROTORS = 6
-ALL_MASKS = 1 << N_ROTORS
+_SQRT3_2: Final = math.sqrt(3.0) / 2.0
+N_ROTORS: Final = 6
+ALL_MASKS: Final = 1 << N_ROTORS
 
 
 @dataclass(frozen=True, slots=True)

@@ -10,8 +10,9 @@ error pushes, so it never winds up while the actuators cannot follow.
 from __future__ import annotations
 
 import math
+from typing import Final
 
-INF = math.inf
+INF: Final = math.inf
 
 
 class PID:

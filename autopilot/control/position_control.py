@@ -26,16 +26,17 @@ error pushes (conditional integration), and while the velocity error exceeds MPC
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.control.gains import Gains
 from autopilot.control.pid import PID
 from autopilot.msg.setpoint import Setpoint
 
-GRAVITY_M_S2 = 9.80665
+GRAVITY_M_S2: Final = 9.80665
 Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
-_TWO_PI = 2.0 * math.pi
-OUTER_DT_S = 0.02
+_TWO_PI: Final = 2.0 * math.pi
+OUTER_DT_S: Final = 0.02
 """Period of the position loops (the vehicle's 50 Hz outer tick)."""
 
 

@@ -23,6 +23,7 @@ The pack defaults are the default airframe's (``sim/default_vehicle.toml``: 4S 5
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.msg.power import BatteryMonitorSample
 from autopilot.params.registry import ParamDef, ParamStore
@@ -65,13 +66,13 @@ LIPO_CURVE: tuple[float, ...] = (
 """A typical LiPo cell's open-circuit voltage at charge 0, 0.1, ..., 1.0, normalised between
 empty and full: 3.30 3.60 3.70 3.75 3.79 3.83 3.87 3.92 3.98 4.06 4.20 V for 3.3 / 4.2 V."""
 
-VOLTAGE_TAU_S = 1.0
+VOLTAGE_TAU_S: Final = 1.0
 """PX4 ``_voltage_filter_v`` time constant."""
-CURRENT_TAU_S = 0.5
+CURRENT_TAU_S: Final = 0.5
 """PX4 ``_current_filter_a`` time constant."""
-FUSE_RATE_PER_S = 3.0
+FUSE_RATE_PER_S: Final = 3.0
 """PX4's voltage weight 0.03 per sample at its 100 Hz battery rate, as a rate."""
-MAH_PER_AS = 1.0 / 3.6
+MAH_PER_AS: Final = 1.0 / 3.6
 
 
 def charge_from_cell_voltage(cell_v: float, v_empty: float, v_charged: float) -> float:

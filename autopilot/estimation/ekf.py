@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
@@ -61,35 +62,35 @@ from autopilot.msg.sensors import BaroSample, GnssFix, ImuSample, MagSample
 
 __all__ = ["PARAMS", "Ekf", "EkfParams", "EkfStatus"]
 
-GRAVITY_M_S2 = 9.80665
-N_STATES = 16
+GRAVITY_M_S2: Final = 9.80665
+N_STATES: Final = 16
 IP, IV, ITH, IBG, IBA, IBB = 0, 3, 6, 9, 12, 15
 """First index of each error-state block."""
 
-_ALIGN_SAMPLES = 25
+_ALIGN_SAMPLES: Final = 25
 """IMU samples averaged for the initial tilt (0.1 s at 250 Hz)."""
-_GNSS_RESET_S = 7.0
+_GNSS_RESET_S: Final = 7.0
 """Continuous GNSS position rejection after which the filter resets to the receiver (PX4)."""
-_SENSOR_TIMEOUT_S = 0.5
+_SENSOR_TIMEOUT_S: Final = 0.5
 """A baro or mag silent for this long is unhealthy."""
-_GNSS_TIMEOUT_S = 1.0
-_FUSION_TIMEOUT_S = 5.0
+_GNSS_TIMEOUT_S: Final = 1.0
+_FUSION_TIMEOUT_S: Final = 5.0
 """A sensor whose every sample was rejected for this long is unhealthy."""
-_TILT_VALID_RAD = 0.2
-_AUX_FUSION_PERIOD_US = 100_000
+_TILT_VALID_RAD: Final = 0.2
+_AUX_FUSION_PERIOD_US: Final = 100_000
 """Baro and mag are fused at most at 10 Hz, on the mean of the samples in between."""
-_HISTORY_LEN = 64
+_HISTORY_LEN: Final = 64
 """Predictions kept for delayed fusion (0.77 s at 83 Hz: ample for EKF2_GPS_DELAY <= 0.3 s)."""
-_INIT_POS_H_SIGMA_M = 100.0
-_INIT_POS_D_SIGMA_M = 1.0
-_INIT_VEL_SIGMA_M_S = 0.5
-_INIT_YAW_SIGMA_RAD = 0.5
-_INIT_BARO_SIGMA_M = 1.0
-_REST_PERIOD_US = 200_000
+_INIT_POS_H_SIGMA_M: Final = 100.0
+_INIT_POS_D_SIGMA_M: Final = 1.0
+_INIT_VEL_SIGMA_M_S: Final = 0.5
+_INIT_YAW_SIGMA_RAD: Final = 0.5
+_INIT_BARO_SIGMA_M: Final = 1.0
+_REST_PERIOD_US: Final = 200_000
 """Zero-velocity and fake-position fusion at 5 Hz, as EKF2."""
-_ZVU_VAR = 0.2**2
+_ZVU_VAR: Final = 0.2**2
 """EKF2's zero-velocity observation variance (m/s)^2."""
-_FAKE_POS_REST_VAR = 0.01**2
+_FAKE_POS_REST_VAR: Final = 0.01**2
 """EKF2's fake-position variance at rest (0.01 m)."""
 
 

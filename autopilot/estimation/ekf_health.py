@@ -16,26 +16,27 @@
 from __future__ import annotations
 
 import math
+from typing import Final
 
-BADACC_PROBATION_S = 10.0
+BADACC_PROBATION_S: Final = 10.0
 """EKF2's BADACC_PROBATION: how long the flag outlives its last evidence."""
-BADACC_PNOISE_M_S2 = 4.9
+BADACC_PNOISE_M_S2: Final = 4.9
 """EKF2's BADACC_BIAS_PNOISE: accelerometer noise while the vertical accel is bad."""
-VERT_INNOV_TEST_LIM = 3.0
+VERT_INNOV_TEST_LIM: Final = 3.0
 """EKF2's vert_innov_test_lim: normalised innovation (SD) that counts as "falling"."""
-ACCEL_CLIP_M_S2 = 0.95 * 16.0 * 9.80665
+ACCEL_CLIP_M_S2: Final = 0.95 * 16.0 * 9.80665
 """A sample this close to a 16 g full scale counts as clipped (PX4's drivers flag it)."""
-_RECENT_US = 1_000_000
+_RECENT_US: Final = 1_000_000
 """An innovation older than this is no evidence."""
-BADACC_RESET_DELAY_US = 500_000
+BADACC_RESET_DELAY_US: Final = 500_000
 """EKF2's bad_acc_reset_delay_us: continuous "falling" this long resets height to the
 measurement (the integrated error is too large for gated fusion to remove quickly)."""
 
-PREFLIGHT_TAU_S = 1.0
+PREFLIGHT_TAU_S: Final = 1.0
 """Time constant of the preflight innovation low-pass (PX4: ~1 s)."""
-PREFLIGHT_VEL_D_LIM_M_S = 0.5
-PREFLIGHT_HGT_LIM_M = 1.5
-PREFLIGHT_YAW_LIM_RAD = 0.5
+PREFLIGHT_VEL_D_LIM_M_S: Final = 0.5
+PREFLIGHT_HGT_LIM_M: Final = 1.5
+PREFLIGHT_YAW_LIM_RAD: Final = 0.5
 """PX4's preflight innovation limits (EKF2 PreFlightChecker)."""
 
 

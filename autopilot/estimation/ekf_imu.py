@@ -8,11 +8,12 @@ specific force are held over the interval since the previous sample (rectangular
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.estimation.ekf_health import ACCEL_CLIP_M_S2 as _CLIP
 from autopilot.msg.sensors import ImuSample
 
-_MAX_DT_S = 0.05
+_MAX_DT_S: Final = 0.05
 """A gap longer than this (a paused runner) is not integrated: it would inject a jump."""
 
 

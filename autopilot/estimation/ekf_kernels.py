@@ -17,13 +17,13 @@ and dtheta/dbg (-R dt); the kernels take R, dv_n and dt instead of F.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Final, Protocol
 
 import numpy as np
 
 from autopilot.lib.accelerators import unavailable
 
-N = 16
+N: Final = 16
 
 
 def _f_index() -> np.ndarray:
@@ -35,7 +35,7 @@ def _f_index() -> np.ndarray:
 
 _F_IDX = _f_index()
 _DIAG = np.arange(N) * (N + 1)
-MIN_VARIANCE = 1e-12
+MIN_VARIANCE: Final = 1e-12
 
 
 class Kernels(Protocol):

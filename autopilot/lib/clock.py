@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-US_PER_S = 1_000_000
+from typing import Final
+
+US_PER_S: Final = 1_000_000
 
 
 class SimClock:

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
+WGS84_A_M: Final = 6378137.0
+WGS84_E2: Final = 6.69437999014e-3
 
 
 @dataclass(frozen=True, slots=True)

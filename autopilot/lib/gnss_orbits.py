@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 
 from autopilot.lib.geodesy import WGS84_A_M, WGS84_E2
 
-MU_EARTH_M3_S2 = 3.986005e14
+MU_EARTH_M3_S2: Final = 3.986005e14
 """WGS-84 gravitational parameter as used by GPS (IS-GPS-200)."""
-OMEGA_EARTH_RAD_S = 7.2921151467e-5
+OMEGA_EARTH_RAD_S: Final = 7.2921151467e-5
 """WGS-84 Earth rotation rate."""
 
 Vec3 = tuple[float, float, float]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Final
 
 from autopilot.lib.polygon import (
     PolygonNE,
@@ -27,10 +28,10 @@ from autopilot.lib.polygon import (
 Vec3 = tuple[float, float, float]
 
 OBSTACLE_KINDS = ("building", "canopy", "ridge")
-LOS_CLEAR = 0
-LOS_ATTENUATED = 1
+LOS_CLEAR: Final = 0
+LOS_ATTENUATED: Final = 1
 """The ray passes only through tree canopy: the signal is weakened, not lost."""
-LOS_BLOCKED = 2
+LOS_BLOCKED: Final = 2
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Callable
-from typing import Protocol
+from typing import Final, Protocol
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -32,9 +32,9 @@ from autopilot.mavlink.telemetry_scheduler import US_PER_S, TelemetryScheduler, 
 from autopilot.params.registry import ParamStore
 
 HEARTBEAT_ID = mavlink2.MAVLINK_MSG_ID_HEARTBEAT
-PROTO_VER_PARAM = "MAV_PROTO_VER"
+PROTO_VER_PARAM: Final = "MAV_PROTO_VER"
 
-STATUSTEXT_LEN = 50
+STATUSTEXT_LEN: Final = 50
 
 _MISSION_TYPES = frozenset(
     {
@@ -91,7 +91,7 @@ offers through a ``payload_builders()`` method (see
 autopilot.mavlink.telemetry.VehicleTelemetry.payload_builders)."""
 
 
-_NEVER_US = 1 << 62
+_NEVER_US: Final = 1 << 62
 
 ComponentHandler = Callable[[MAVLinkMessage, int], None]
 """(message, sim_us): another component of this vehicle (the camera) sharing the link."""

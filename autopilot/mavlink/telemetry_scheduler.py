@@ -9,12 +9,13 @@ telemetry plugin reads. A client changes one stream with MAV_CMD_SET_MESSAGE_INT
 from __future__ import annotations
 
 from collections.abc import Collection
+from typing import Final
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-US_PER_S = 1_000_000
-MIN_INTERVAL_US = 1_000  # at most 1 kHz per stream
-MAX_INTERVAL_US = 2**31 - 1  # MESSAGE_INTERVAL.interval_us is an int32
+US_PER_S: Final = 1_000_000
+MIN_INTERVAL_US: Final = 1_000  # at most 1 kHz per stream
+MAX_INTERVAL_US: Final = 2**31 - 1  # MESSAGE_INTERVAL.interval_us is an int32
 
 # msg id -> default rate in Hz (PX4 "onboard"-like, trimmed to what this vehicle has)
 DEFAULT_RATES_HZ: dict[int, float] = {

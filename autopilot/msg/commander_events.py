@@ -3,21 +3,22 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 # MAV_SEVERITY
-SEV_EMERGENCY = 0
-SEV_CRITICAL = 2
-SEV_ERROR = 3
-SEV_WARNING = 4
-SEV_NOTICE = 5
-SEV_INFO = 6
+SEV_EMERGENCY: Final = 0
+SEV_CRITICAL: Final = 2
+SEV_ERROR: Final = 3
+SEV_WARNING: Final = 4
+SEV_NOTICE: Final = 5
+SEV_INFO: Final = 6
 
 # MAV_RESULT
-ACCEPTED = 0
-TEMPORARILY_REJECTED = 1
-DENIED = 2
-UNSUPPORTED = 3
-FAILED = 4
+ACCEPTED: Final = 0
+TEMPORARILY_REJECTED: Final = 1
+DENIED: Final = 2
+UNSUPPORTED: Final = 3
+FAILED: Final = 4
 
 
 @dataclass(frozen=True, slots=True)

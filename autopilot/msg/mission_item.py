@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
-MISSION_TYPE_MISSION = 0
-MISSION_TYPE_FENCE = 1
-MISSION_TYPE_RALLY = 2
+MISSION_TYPE_MISSION: Final = 0
+MISSION_TYPE_FENCE: Final = 1
+MISSION_TYPE_RALLY: Final = 2
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,8 +16,8 @@ from typing import Final
 
 Vec3 = tuple[float, float, float]
 
-GPS_FIX_TYPE_NO_FIX = 0
-GPS_FIX_TYPE_3D_FIX = 3
+GPS_FIX_TYPE_NO_FIX: Final = 0
+GPS_FIX_TYPE_3D_FIX: Final = 3
 
 
 @dataclass(init=False, slots=True, unsafe_hash=True)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Final
 
-NAN = math.nan
+NAN: Final = math.nan
 
 
 class ControlMode(Enum):

@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Final
 
 import shapely
 from pymavlink.dialects.v20 import common as mavlink2
@@ -69,16 +70,16 @@ ACCEPTED = mavlink2.MAV_MISSION_ACCEPTED
 DENIED = mavlink2.MAV_MISSION_DENIED
 
 FRAMES_AMSL = frozenset({0, 5})
-HOME_SEQ = -1
+HOME_SEQ: Final = -1
 """``from_seq`` / ``to_seq`` of a leg that starts or ends at home."""
 
-KIND_LEG = "leg"
+KIND_LEG: Final = "leg"
 """The leg between two clear items crosses an exclusion zone: a detour can fix it."""
-KIND_POINT = "point"
+KIND_POINT: Final = "point"
 """The item's own disc (position, acceptance or loiter radius) meets an exclusion zone."""
-KIND_INCLUSION = "inclusion"
+KIND_INCLUSION: Final = "inclusion"
 """The leg or the item's disc leaves the inclusion fence."""
-KIND_LIMIT = "limit"
+KIND_LIMIT: Final = "limit"
 """The item is beyond GF_MAX_HOR_DIST or above GF_MAX_VER_DIST."""
 
 PARAMS: tuple[ParamDef, ...] = (
@@ -86,9 +87,9 @@ PARAMS: tuple[ParamDef, ...] = (
              "Loiter radius of NAV_LOITER_UNLIM/TIME items whose param3 is 0 (fence check)"),
 )  # fmt: skip
 
-OBSTACLE_CLEARANCE_M = 2.0
+OBSTACLE_CLEARANCE_M: Final = 2.0
 """Height a path keeps above an obstacle's top (the vertical tracking error, with room)."""
-OBSTACLE_BERTH_M = 1.0
+OBSTACLE_BERTH_M: Final = 1.0
 """Horizontal distance a path keeps from a footprint below its top. The path itself, not
 the items' acceptance discs: a leg may run along a wall (a reroute keeps PLN_MARGIN_M)."""
 
@@ -172,7 +173,7 @@ def obstacle_zones_for(
 
 _CIRCUMSCRIBE = 1.0 / math.cos(math.pi / (4 * CIRCLE_QUAD_SEGS))
 """Radius factor that makes a buffered polygon contain its circle."""
-_MIN_RADIUS_M = 0.01
+_MIN_RADIUS_M: Final = 0.01
 
 
 @dataclass(frozen=True, slots=True)

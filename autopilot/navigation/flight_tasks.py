@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
+from typing import Final
 
 from autopilot.lib.geodesy import wrap_pi
 from autopilot.msg.estimate import Estimate
@@ -19,10 +20,10 @@ from autopilot.msg.setpoint import ControlMode, Setpoint
 from autopilot.params.registry import ParamStore
 
 Vec3 = tuple[float, float, float]
-NAN = math.nan
-VERTICAL_ACC_M_S2 = 2.0  # acceleration of vertical trajectories (takeoff, descents)
-MIN_YAW_TRAVEL_M = 1.0  # shorter moves keep the heading instead of facing the target
-ORBIT_CAPTURE_M = 2.0  # closer than this to the circle: start circling without an approach
+NAN: Final = math.nan
+VERTICAL_ACC_M_S2: Final = 2.0  # acceleration of vertical trajectories (takeoff, descents)
+MIN_YAW_TRAVEL_M: Final = 1.0  # shorter moves keep the heading instead of facing the target
+ORBIT_CAPTURE_M: Final = 2.0  # closer than this to the circle: start circling without an approach
 
 
 @dataclass(frozen=True, slots=True)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 import shapely
 from shapely.geometry import LineString, Point, Polygon
@@ -43,12 +44,12 @@ from autopilot.params.registry import ParamDef, ParamStore
 Vec3 = tuple[float, float, float]
 
 # GF_ACTION values (PX4's geofence_params.c / GeofenceResult.msg)
-GF_ACTION_NONE = 0
-GF_ACTION_WARN = 1
-GF_ACTION_HOLD = 2
-GF_ACTION_RTL = 3
-GF_ACTION_TERMINATE = 4
-GF_ACTION_LAND = 5
+GF_ACTION_NONE: Final = 0
+GF_ACTION_WARN: Final = 1
+GF_ACTION_HOLD: Final = 2
+GF_ACTION_RTL: Final = 3
+GF_ACTION_TERMINATE: Final = 4
+GF_ACTION_LAND: Final = 5
 
 GF_ACTIONS: dict[int, Action] = {
     GF_ACTION_NONE: "none",
@@ -69,7 +70,7 @@ ACTION_VERBS: dict[Action, str] = {
     "disarm": "terminating",
 }
 
-SEV_CRITICAL = 2
+SEV_CRITICAL: Final = 2
 """MAV_SEVERITY of geofence messages (PX4 sends them as critical)."""
 
 PARAMS: tuple[ParamDef, ...] = (
@@ -91,18 +92,18 @@ PARAMS: tuple[ParamDef, ...] = (
              "A breach re-arms once the vehicle and its prediction are this far clear"),
 )  # fmt: skip
 
-REASON_EXCLUSION = "exclusion"
-REASON_INCLUSION = "inclusion"
-REASON_MAX_DISTANCE = "max_distance"
-REASON_MAX_ALTITUDE = "max_altitude"
+REASON_EXCLUSION: Final = "exclusion"
+REASON_INCLUSION: Final = "inclusion"
+REASON_MAX_DISTANCE: Final = "max_distance"
+REASON_MAX_ALTITUDE: Final = "max_altitude"
 
-KIND_PREDICTED = "predicted"
-KIND_ACTUAL = "actual"
+KIND_PREDICTED: Final = "predicted"
+KIND_ACTUAL: Final = "actual"
 
-MAX_LOG = 4096
+MAX_LOG: Final = 4096
 """Breach log entries kept (each entry is an approach or an entry, so this is plenty)."""
 
-_MIN_SPEED_M_S = 0.1
+_MIN_SPEED_M_S: Final = 0.1
 """Below this horizontal speed the braking direction is undefined: hold where it is."""
 
 

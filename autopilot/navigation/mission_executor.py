@@ -14,6 +14,7 @@ import math
 import struct
 import zlib
 from enum import Enum
+from typing import Final
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.commander_events import (
@@ -57,17 +58,17 @@ from autopilot.navigation.mission_validation import (
 from autopilot.params.registry import ParamStore
 
 Vec3 = tuple[float, float, float]
-NAN = math.nan
+NAN: Final = math.nan
 
 # MISSION_STATE
-NO_MISSION = 1
-NOT_STARTED = 2
-ACTIVE = 3
-PAUSED = 4
-COMPLETE = 5
+NO_MISSION: Final = 1
+NOT_STARTED: Final = 2
+ACTIVE: Final = 3
+PAUSED: Final = 4
+COMPLETE: Final = 5
 
 FRAMES_AMSL = frozenset({0, 5})
-STRAIGHT_TURN_RAD = math.radians(15.0)  # fly-through at full speed below this turn angle
+STRAIGHT_TURN_RAD: Final = math.radians(15.0)  # fly-through at full speed below this turn angle
 
 
 class Stage(Enum):

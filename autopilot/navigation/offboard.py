@@ -9,46 +9,46 @@ the time of receipt (as PX4 does; clients stream at ~20 Hz). A message that cann
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Final
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.estimate import Estimate
 from autopilot.msg.setpoint import ControlMode, Setpoint
 
 Vec3 = tuple[float, float, float]
-NAN = math.nan
+NAN: Final = math.nan
 
 # MAV_FRAME
-FRAME_GLOBAL = 0
-FRAME_LOCAL_NED = 1
-FRAME_GLOBAL_RELATIVE_ALT = 3
-FRAME_LOCAL_OFFSET_NED = 7
-FRAME_BODY_NED = 8
-FRAME_BODY_OFFSET_NED = 9
-FRAME_GLOBAL_TERRAIN_ALT = 10
-FRAME_GLOBAL_INT = 5
-FRAME_GLOBAL_RELATIVE_ALT_INT = 6
-FRAME_GLOBAL_TERRAIN_ALT_INT = 11
+FRAME_GLOBAL: Final = 0
+FRAME_LOCAL_NED: Final = 1
+FRAME_GLOBAL_RELATIVE_ALT: Final = 3
+FRAME_LOCAL_OFFSET_NED: Final = 7
+FRAME_BODY_NED: Final = 8
+FRAME_BODY_OFFSET_NED: Final = 9
+FRAME_GLOBAL_TERRAIN_ALT: Final = 10
+FRAME_GLOBAL_INT: Final = 5
+FRAME_GLOBAL_RELATIVE_ALT_INT: Final = 6
+FRAME_GLOBAL_TERRAIN_ALT_INT: Final = 11
 
 # POSITION_TARGET_TYPEMASK
-PT_X_IGNORE = 1
-PT_Y_IGNORE = 2
-PT_Z_IGNORE = 4
-PT_VX_IGNORE = 8
-PT_VY_IGNORE = 16
-PT_VZ_IGNORE = 32
-PT_AX_IGNORE = 64
-PT_AY_IGNORE = 128
-PT_AZ_IGNORE = 256
-PT_YAW_IGNORE = 1024
-PT_YAW_RATE_IGNORE = 2048
+PT_X_IGNORE: Final = 1
+PT_Y_IGNORE: Final = 2
+PT_Z_IGNORE: Final = 4
+PT_VX_IGNORE: Final = 8
+PT_VY_IGNORE: Final = 16
+PT_VZ_IGNORE: Final = 32
+PT_AX_IGNORE: Final = 64
+PT_AY_IGNORE: Final = 128
+PT_AZ_IGNORE: Final = 256
+PT_YAW_IGNORE: Final = 1024
+PT_YAW_RATE_IGNORE: Final = 2048
 
 # ATTITUDE_TARGET_TYPEMASK
-AT_ROLL_RATE_IGNORE = 1
-AT_PITCH_RATE_IGNORE = 2
-AT_YAW_RATE_IGNORE = 4
-AT_THROTTLE_IGNORE = 64
-AT_ATTITUDE_IGNORE = 128
+AT_ROLL_RATE_IGNORE: Final = 1
+AT_PITCH_RATE_IGNORE: Final = 2
+AT_YAW_RATE_IGNORE: Final = 4
+AT_THROTTLE_IGNORE: Final = 64
+AT_ATTITUDE_IGNORE: Final = 128
 
 _LOCAL_FRAMES = frozenset({FRAME_LOCAL_NED, FRAME_LOCAL_OFFSET_NED, FRAME_BODY_NED,
                            FRAME_BODY_OFFSET_NED})  # fmt: skip

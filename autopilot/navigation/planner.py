@@ -33,6 +33,7 @@ import math
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import Final
 
 import numpy as np
 import shapely
@@ -52,22 +53,22 @@ from autopilot.navigation.zones import Zone, polygon_zone
 PointNE = tuple[float, float]
 
 
-NO_FIX_HDOP = 10.0
+NO_FIX_HDOP: Final = 10.0
 """Effective HDOP where no usable fix is predicted (too few satellites, outage, jamming)."""
-SAMPLE_STEP_M = 10.0
+SAMPLE_STEP_M: Final = 10.0
 """Spacing of the HDOP samples along an edge and in a route's profile."""
-COLLISION_QUAD_SEGS = 16
-NODE_QUAD_SEGS = 4
-_COLLISION_GROW = 1.0 / math.cos(math.pi / (4 * COLLISION_QUAD_SEGS))
+COLLISION_QUAD_SEGS: Final = 16
+NODE_QUAD_SEGS: Final = 4
+_COLLISION_GROW: Final = 1.0 / math.cos(math.pi / (4 * COLLISION_QUAD_SEGS))
 """Vertices of a 16-per-quarter arc at r / cos(half step) circumscribe the radius-r arc."""
-_NODE_GROW = 1.0 / math.cos(math.pi / (4 * NODE_QUAD_SEGS))
+_NODE_GROW: Final = 1.0 / math.cos(math.pi / (4 * NODE_QUAD_SEGS))
 """Chords of a 4-per-quarter arc at r / cos(half step) stay outside radius r."""
-_MITRE_LIMIT = 2.0
+_MITRE_LIMIT: Final = 2.0
 """Polygon corners become one node at the mitre (beveled beyond twice the margin): the
 mitred outline contains the rounded one, so its edges are clear, and a corner costs one
 node instead of an arc's five; turning a right angle on it is (2 - pi/2) x margin longer."""
-_EPS_M = 1e-3
-_BIG_M = 1e6
+_EPS_M: Final = 1e-3
+_BIG_M: Final = 1e6
 """Half-size of the box whose complement of an inclusion zone is its collision shape."""
 
 
@@ -504,16 +505,16 @@ def plan_route(
 
 # --- missions ---------------------------------------------------------------------------------
 
-NAV_WAYPOINT = 16
-NAV_LOITER_UNLIM = 17
-NAV_LOITER_TIME = 19
-NAV_RETURN_TO_LAUNCH = 20
-NAV_LAND = 21
-NAV_TAKEOFF = 22
-DO_JUMP = 177
+NAV_WAYPOINT: Final = 16
+NAV_LOITER_UNLIM: Final = 17
+NAV_LOITER_TIME: Final = 19
+NAV_RETURN_TO_LAUNCH: Final = 20
+NAV_LAND: Final = 21
+NAV_TAKEOFF: Final = 22
+DO_JUMP: Final = 177
 _NAV_POSITION = frozenset({NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_LAND, NAV_TAKEOFF})
 _AMSL_FRAMES = frozenset({0, 5})
-DETOUR_ACCEPT_M = 1.0
+DETOUR_ACCEPT_M: Final = 1.0
 """Acceptance radius of an inserted corner: the vehicle cuts it by at most this much, so
 the route is planned with this much more margin."""
 

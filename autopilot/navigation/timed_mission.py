@@ -13,17 +13,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Final
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.mission_item import MissionItem
 
-FRAME_MISSION = 2
-FRAME_GLOBAL_RELATIVE_ALT_INT = 6
-NAV_WAYPOINT = 16
-NAV_RETURN_TO_LAUNCH = 20
-NAV_TAKEOFF = 22
-DO_CHANGE_SPEED = 178
-SPEED_TYPE_GROUND = 1.0
+FRAME_MISSION: Final = 2
+FRAME_GLOBAL_RELATIVE_ALT_INT: Final = 6
+NAV_WAYPOINT: Final = 16
+NAV_RETURN_TO_LAUNCH: Final = 20
+NAV_TAKEOFF: Final = 22
+DO_CHANGE_SPEED: Final = 178
+SPEED_TYPE_GROUND: Final = 1.0
 
 
 class TimedMissionError(ValueError):

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import Final, Literal, Protocol
 
 Vec3 = tuple[float, float, float]
 Sample = tuple[Vec3, Vec3, Vec3]
@@ -135,13 +135,13 @@ class AxisTrajectory:
 
 # ---------------------------------------------------------------- the thesis's chapter 4
 
-THESIS_OMEGA_RAD_S = 0.9
-THESIS_CLIMB_M = 10.0
-THESIS_CLIMB_RATE_1_S = 0.1
-THESIS_DURATION_S = 30.0
+THESIS_OMEGA_RAD_S: Final = 0.9
+THESIS_CLIMB_M: Final = 10.0
+THESIS_CLIMB_RATE_1_S: Final = 0.1
+THESIS_DURATION_S: Final = 30.0
 """The seed text has no figure axes; 30 s is three time constants of the 10 m climb (95 %
 of it, "climbs until it reaches 10 m") and 4.3 periods of the 0.9 rad/s circles."""
-HELIX_GROWTH_M_S = 0.2
+HELIX_GROWTH_M_S: Final = 0.2
 """Case 4.5's printed formula repeats 4.4's although the text says the radius "expands
 constantly": hexsitl uses r(t) = 3 + 0.2 t (3 m to 9 m over 30 s)."""
 

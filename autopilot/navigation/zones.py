@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Final, Protocol
 
 import shapely
 from shapely.geometry import Point, Polygon
@@ -20,13 +20,13 @@ from shapely.geometry.base import BaseGeometry
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.mission_item import MISSION_TYPE_FENCE, MissionItem
 
-FENCE_RETURN_POINT = 5000
-FENCE_POLYGON_INCLUSION = 5001
-FENCE_POLYGON_EXCLUSION = 5002
-FENCE_CIRCLE_INCLUSION = 5003
-FENCE_CIRCLE_EXCLUSION = 5004
+FENCE_RETURN_POINT: Final = 5000
+FENCE_POLYGON_INCLUSION: Final = 5001
+FENCE_POLYGON_EXCLUSION: Final = 5002
+FENCE_CIRCLE_INCLUSION: Final = 5003
+FENCE_CIRCLE_EXCLUSION: Final = 5004
 
-CIRCLE_QUAD_SEGS = 16
+CIRCLE_QUAD_SEGS: Final = 16
 """Segments per quarter circle when a circle becomes a polygon (error < 0.5 % of r)."""
 
 

@@ -12,8 +12,9 @@ import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Final
 
-MAX_NAME_LEN = 16
+MAX_NAME_LEN: Final = 16
 
 
 @dataclass(frozen=True, slots=True)

@@ -40,26 +40,26 @@ from autopilot.payload.fire_detection import DetectionRecord
 
 Vec3 = tuple[float, float, float]
 PointNE = tuple[float, float]
-NAN = math.nan
+NAN: Final = math.nan
 
-GCS_TARGET_TIMEOUT_S = 2.0
+GCS_TARGET_TIMEOUT_S: Final = 2.0
 """A FOLLOW_TARGET older than this is stale: the vehicle falls back to the fire front."""
-RS_TIME_CONSTANT_S = 10.0
+RS_TIME_CONSTANT_S: Final = 10.0
 """FLW_TGT_RS 0..1 -> target filter time constant 0..10 s (PX4: 0 nervous, 1 sluggish)."""
-ESTIMATE_PERIOD_S = 0.5
+ESTIMATE_PERIOD_S: Final = 0.5
 """The front is re-estimated at most this often (the camera's detector runs at 2 Hz)."""
-AIM_PERIOD_S = 0.2
-VELOCITY_WINDOW_S = 20.0
+AIM_PERIOD_S: Final = 0.2
+VELOCITY_WINDOW_S: Final = 20.0
 """Front speed: least-squares slope of the front point over this long."""
-MAX_FRONT_SPEED_M_S = 5.0
-NORMAL_TIME_CONSTANT_S = 5.0
+MAX_FRONT_SPEED_M_S: Final = 5.0
+NORMAL_TIME_CONSTANT_S: Final = 5.0
 """The front normal turns slowly (its jitter would swing the vehicle sideways)."""
-COURSE_MIN_SPEED_M_S = 0.5
+COURSE_MIN_SPEED_M_S: Final = 0.5
 """A ground-station target slower than this keeps its last course (PX4's deadzone)."""
-EST_CAP_POS = 1
-EST_CAP_VEL = 2
-GIMBAL_PITCHYAW = 1000  # MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW
-GIMBAL_YAW_IN_EARTH_FRAME = 64
+EST_CAP_POS: Final = 1
+EST_CAP_VEL: Final = 2
+GIMBAL_PITCHYAW: Final = 1000  # MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW
+GIMBAL_YAW_IN_EARTH_FRAME: Final = 64
 
 PARAMS: tuple[ParamDef, ...] = (
     ParamDef("FLW_TGT_HT", 30.0, 8.0, 500.0, "m",

@@ -18,32 +18,33 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Final
 
 from autopilot.lib.geodesy import wrap_pi
 from autopilot.msg.camera import GimbalAttitude, GimbalTarget
 
-MAV_CMD_DO_SET_ROI_LOCATION = 195
-MAV_CMD_DO_SET_ROI_NONE = 197
-MAV_CMD_DO_MOUNT_CONTROL = 205
-MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
+MAV_CMD_DO_SET_ROI_LOCATION: Final = 195
+MAV_CMD_DO_SET_ROI_NONE: Final = 197
+MAV_CMD_DO_MOUNT_CONTROL: Final = 205
+MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW: Final = 1000
 
-MAV_MOUNT_MODE_RETRACT = 0
-MAV_MOUNT_MODE_NEUTRAL = 1
-MAV_MOUNT_MODE_MAVLINK_TARGETING = 2
+MAV_MOUNT_MODE_RETRACT: Final = 0
+MAV_MOUNT_MODE_NEUTRAL: Final = 1
+MAV_MOUNT_MODE_MAVLINK_TARGETING: Final = 2
 
-GIMBAL_MANAGER_FLAGS_RETRACT = 1
-GIMBAL_MANAGER_FLAGS_NEUTRAL = 2
-GIMBAL_MANAGER_FLAGS_YAW_LOCK = 16
-GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME = 64
+GIMBAL_MANAGER_FLAGS_RETRACT: Final = 1
+GIMBAL_MANAGER_FLAGS_NEUTRAL: Final = 2
+GIMBAL_MANAGER_FLAGS_YAW_LOCK: Final = 16
+GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME: Final = 64
 
-NADIR_PITCH_RAD = math.radians(-90.0)
+NADIR_PITCH_RAD: Final = math.radians(-90.0)
 """Power-on target (and the gimbal device's power-on pitch): ready for a survey."""
-ROI_MIN_RANGE_M = 0.5
+ROI_MIN_RANGE_M: Final = 0.5
 """Closer than this horizontally, the ROI is straight down: nadir, yaw kept."""
-PITCH_MIN_RAD = math.radians(-90.0)
-PITCH_MAX_RAD = math.radians(30.0)
+PITCH_MIN_RAD: Final = math.radians(-90.0)
+PITCH_MAX_RAD: Final = math.radians(30.0)
 """The gimbal's pitch range (sim/gimbal.py's default limits; GIMBAL_MANAGER_INFORMATION)."""
-MAX_RATE_RAD_S = math.radians(90.0)
+MAX_RATE_RAD_S: Final = math.radians(90.0)
 """Fastest commanded angular rate (the device's slew limit): larger rate commands clip."""
 
 Vec3 = tuple[float, float, float]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Final
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.camera import CameraFrame, CameraInfo, GimbalAttitude
@@ -33,17 +34,17 @@ Vec3 = tuple[float, float, float]
 TerrainMap = Callable[[float, float], float]
 """(n_m, e_m) -> ground height in metres up from home's ground: the a-priori map."""
 
-CMD_DO_DIGICAM_CONTROL = 203
-CMD_DO_SET_ROI_LOCATION = 195
-CMD_DO_SET_ROI_NONE = 197
-CMD_DO_MOUNT_CONTROL = 205
-CMD_DO_SET_CAM_TRIGG_DIST = 206
-CMD_DO_SET_CAM_TRIGG_INTERVAL = 214
-CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
-CMD_IMAGE_START_CAPTURE = 2000
-CMD_IMAGE_STOP_CAPTURE = 2001
-CMD_VIDEO_START_CAPTURE = 2500
-CMD_VIDEO_STOP_CAPTURE = 2501
+CMD_DO_DIGICAM_CONTROL: Final = 203
+CMD_DO_SET_ROI_LOCATION: Final = 195
+CMD_DO_SET_ROI_NONE: Final = 197
+CMD_DO_MOUNT_CONTROL: Final = 205
+CMD_DO_SET_CAM_TRIGG_DIST: Final = 206
+CMD_DO_SET_CAM_TRIGG_INTERVAL: Final = 214
+CMD_DO_GIMBAL_MANAGER_PITCHYAW: Final = 1000
+CMD_IMAGE_START_CAPTURE: Final = 2000
+CMD_IMAGE_STOP_CAPTURE: Final = 2001
+CMD_VIDEO_START_CAPTURE: Final = 2500
+CMD_VIDEO_STOP_CAPTURE: Final = 2501
 GIMBAL_COMMANDS = frozenset({CMD_DO_MOUNT_CONTROL, CMD_DO_GIMBAL_MANAGER_PITCHYAW})
 ROI_COMMANDS = frozenset({CMD_DO_SET_ROI_LOCATION, CMD_DO_SET_ROI_NONE})
 CAMERA_COMMANDS = frozenset({CMD_DO_DIGICAM_CONTROL, CMD_DO_SET_CAM_TRIGG_DIST,
@@ -51,21 +52,21 @@ CAMERA_COMMANDS = frozenset({CMD_DO_DIGICAM_CONTROL, CMD_DO_SET_CAM_TRIGG_DIST,
                              CMD_IMAGE_STOP_CAPTURE, CMD_VIDEO_START_CAPTURE,
                              CMD_VIDEO_STOP_CAPTURE})  # fmt: skip
 PAYLOAD_COMMANDS = GIMBAL_COMMANDS | ROI_COMMANDS | CAMERA_COMMANDS
-ROI_AIM_PERIOD_US = 200_000
+ROI_AIM_PERIOD_US: Final = 200_000
 """An ROI retargets the gimbal this often (5 Hz, as the follow task aims)."""
-MIN_DETECTION_HEIGHT_M = 10.0
+MIN_DETECTION_HEIGHT_M: Final = 10.0
 """Frames are evaluated from this height above ground (the vehicle's own estimate): lower,
 the footprint is a few metres wide and the camera sees mostly the take-off pad, where
 repeated false alarms in the same few pixels would confirm a fire at home."""
-CONFIRM_FRAMES = 3
-CONFIRM_WINDOW_S = 1.6
+CONFIRM_FRAMES: Final = 3
+CONFIRM_WINDOW_S: Final = 1.6
 """A track is reported once its detections come from CONFIRM_FRAMES detector frames within
 CONFIRM_WINDOW_S (3 of 4 consecutive frames at 2 Hz): a fire in view is seen frame after frame,
 a false alarm is a random hot pixel (0.02 per frame), which over the take-off pad, where
 the footprint is a few metres wide, recurs within the link radius over a minute but not in
 3 of 4 frames running. With 2 frames the same fire's far edge could be announced as a second
 fire half a second before the next frame showed it to be one (docs/fire_reporting.md)."""
-SAME_FIRE_RADIUS_M = 50.0
+SAME_FIRE_RADIUS_M: Final = 50.0
 """Hot spots that would make a new track this close to a reported fire's detections are that
 fire: its active cells are a ring around burnt-out ground, and the camera may see two parts
 of the ring (in the demo ~20 m apart, beyond the 15 m link radius) before the cells between

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
@@ -38,14 +38,14 @@ if TYPE_CHECKING:
     from autopilot.sitl.vehicle import Vehicle
     from sim.collision import Collision
 
-RETAINED_EVENTS = 256
+RETAINED_EVENTS: Final = 256
 """Events kept in memory when :attr:`FlightLog.retain_rows` bounds the log (no stream)."""
 
-STREAM_FILE = "flight_log.bin"
+STREAM_FILE: Final = "flight_log.bin"
 """The streamed flight log: :data:`STREAM_MAGIC`, a header, float64 rows (see above)."""
 STREAM_MAGIC = b"HEXSITL-FLIGHT-LOG 1\n"
 
-COLLISION_COLUMNS = "time_s,obstacle,kind,contact,n_m,e_m,d_m,speed_m_s"
+COLLISION_COLUMNS: Final = "time_s,obstacle,kind,contact,n_m,e_m,d_m,speed_m_s"
 """collisions.csv, written beside the log: one row per contact with an obstacle."""
 
 COLUMNS: tuple[str, ...] = (

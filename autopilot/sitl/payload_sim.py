@@ -34,7 +34,7 @@ from sim.thermal_camera import (
 GIMBAL_STEP_US: Final = 20_000
 """The gimbal device's control period (it reports its angles then, when they changed)."""
 _GIMBAL_STEP_S: Final = GIMBAL_STEP_US * 1e-6
-TRUTH_FILE = "detections_truth.csv"
+TRUTH_FILE: Final = "detections_truth.csv"
 
 Vec3 = tuple[float, float, float]
 Terrain = Callable[[float, float], float]

@@ -18,6 +18,7 @@ tests and tools that need an estimate without an EKF.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Final
 
 from autopilot.estimation.ekf import Ekf, EkfStatus
 from autopilot.estimation.estimator import NavEstimator, inner_view
@@ -28,8 +29,8 @@ from sim.plant import PlantState
 
 # A converged EKF position error tracks the GNSS error with a long time constant;
 # 30 % of eph with a 5 s correlation time is what PX4 SITL logs show for a u-blox-like fix.
-_POS_ERR_FRACTION = 0.3
-_DRIFT_PER_TICK = 0.0008  # first-order drift toward the target error (~5 s at 250 Hz)
+_POS_ERR_FRACTION: Final = 0.3
+_DRIFT_PER_TICK: Final = 0.0008  # first-order drift toward the target error (~5 s at 250 Hz)
 
 
 class TruthAnchoredEstimator:

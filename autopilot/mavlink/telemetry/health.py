@@ -10,6 +10,8 @@ validity; PREARM_CHECK is the commander's arming check.
 
 from __future__ import annotations
 
+from typing import Final
+
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.mavlink.telemetry.view import TelemetryView
@@ -47,11 +49,11 @@ PRESENT = (
 )
 """Everything this vehicle has; all of it is enabled."""
 
-IMU_TIMEOUT_US = 100_000
+IMU_TIMEOUT_US: Final = 100_000
 """The IMU delivers every 4 ms: 25 missed samples is a dead IMU."""
-AUX_TIMEOUT_US = 500_000
+AUX_TIMEOUT_US: Final = 500_000
 """Baro and mag deliver at 50 Hz (the EKF's own timeout, ekf._SENSOR_TIMEOUT_S)."""
-GNSS_TIMEOUT_US = 1_500_000
+GNSS_TIMEOUT_US: Final = 1_500_000
 """The receiver reports at 5-10 Hz, with or without a fix: silence means it is gone."""
 
 

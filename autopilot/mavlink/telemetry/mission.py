@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Final
+
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.mavlink.telemetry.view import TelemetryView
 
-_MAIN_AUTO = 4
-_SUB_MISSION = 4
+_MAIN_AUTO: Final = 4
+_SUB_MISSION: Final = 4
 """PX4 custom mode AUTO.MISSION (main 4, sub 4)."""
 
 

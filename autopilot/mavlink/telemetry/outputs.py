@@ -4,11 +4,13 @@ commands as PWM: 1000 + 1000 x duty armed, 900 disarmed)."""
 
 from __future__ import annotations
 
+from typing import Final
+
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.mavlink.telemetry.view import TelemetryView
 
-PWM_DISARMED_US = 900
+PWM_DISARMED_US: Final = 900
 
 
 class OutputTelemetry:

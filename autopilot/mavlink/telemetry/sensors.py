@@ -10,19 +10,20 @@ its receiver driver gives no satellite info)."""
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from pymavlink.dialects.v20 import common as mav
 
 from autopilot.mavlink.codec import args_packer
 from autopilot.mavlink.telemetry.view import TelemetryView
 
-HIGHRES_ALL_FIELDS = 0x1FFF
+HIGHRES_ALL_FIELDS: Final = 0x1FFF
 """HIGHRES_IMU fields_updated: accel, gyro, mag, abs/diff pressure, pressure alt, temp."""
-GEOID_SEPARATION_M = 48.0
+GEOID_SEPARATION_M: Final = 48.0
 """alt_ellipsoid - alt_amsl: one constant, about the geoid height at PX4's default home (Zurich)."""
-COG_MIN_SPEED_M_S = 0.3
+COG_MIN_SPEED_M_S: Final = 0.3
 """Below this the course over ground is noise: reported unknown (65535)."""
-_UNKNOWN_U16 = 65535
+_UNKNOWN_U16: Final = 65535
 _GPS_STATUS_NONE = [0] * 20
 _GPS = mav.MAVLink_gps_raw_int_message
 _GPS_PACK = args_packer(_GPS)

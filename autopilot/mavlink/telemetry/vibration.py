@@ -22,17 +22,18 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Final
 
 from autopilot.msg.estimate import Vec3
 from autopilot.msg.sensors import ImuSample
 
-ACCEL_RANGE_M_S2 = 16.0 * 9.80665
+ACCEL_RANGE_M_S2: Final = 16.0 * 9.80665
 """Full scale of the fitted accelerometer (+-16 g, ICM-class IMU): 156.9 m/s^2."""
-FLOOR_CUTOFF_HZ = 5.0
+FLOOR_CUTOFF_HZ: Final = 5.0
 """Below this the specific force is flight, not vibration."""
-RMS_CUTOFF_HZ = 2.0
+RMS_CUTOFF_HZ: Final = 2.0
 """Low-pass of the squared vibration: the RMS "window" (0.08 s time constant)."""
-WINDOW_S = 1.2
+WINDOW_S: Final = 1.2
 """Samples kept between two reads: a second and some slack for a 1 Hz stream's phase."""
 
 
