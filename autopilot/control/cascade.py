@@ -13,6 +13,7 @@ the same bits compiled and interpreted (tests/unit/test_compiled_equivalence.py)
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from autopilot.control import airframe_params
 from autopilot.control.airframe_params import drag_per_mass_1_s, geometry_from_store
@@ -29,8 +30,8 @@ from autopilot.params.registry import ParamStore
 Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 _ZERO6: Duties6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-_IDLE = ControlMode.IDLE
-_RATES = ControlMode.RATES
+_IDLE: Final = ControlMode.IDLE
+_RATES: Final = ControlMode.RATES
 _GAIN_NAMES = frozenset(p.name for p in GAIN_PARAMS) | {"MPC_THR_HOVER"}
 
 

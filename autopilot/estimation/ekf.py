@@ -64,8 +64,13 @@ __all__ = ["PARAMS", "Ekf", "EkfParams", "EkfStatus"]
 
 GRAVITY_M_S2: Final = 9.80665
 N_STATES: Final = 16
-IP, IV, ITH, IBG, IBA, IBB = 0, 3, 6, 9, 12, 15
-"""First index of each error-state block."""
+# first index of each error-state block (one Final each: mypyc inlines them)
+IP: Final = 0
+IV: Final = 3
+ITH: Final = 6
+IBG: Final = 9
+IBA: Final = 12
+IBB: Final = 15
 
 _ALIGN_SAMPLES: Final = 25
 """IMU samples averaged for the initial tilt (0.1 s at 250 Hz)."""

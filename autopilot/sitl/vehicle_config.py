@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
-from autopilot.lib.clock import US_PER_S
 from autopilot.lib.geodesy import PX4_SITL_HOME, GeoOrigin
 from sim.battery_monitor import BatteryMonitorParams
 from sim.esc_telemetry import EscTelemetryParams
@@ -24,15 +23,15 @@ from sim.world import Scenario, default_scenario
 if TYPE_CHECKING:
     from sim.fire import FireModel
 
-FAST_RATE_HZ = 250
-OUTER_RATE_HZ = 50
-SLOW_SENSOR_RATE_HZ = 50
-EKF_AUX_RATE_HZ = 10
+FAST_RATE_HZ: Final = 250
+OUTER_RATE_HZ: Final = 50
+SLOW_SENSOR_RATE_HZ: Final = 50
+EKF_AUX_RATE_HZ: Final = 10
 """Baro and mag samples go to the EKF at 5 Hz each, interleaved on a 10 Hz divider (each
 fusion costs ~40-60 us of numpy; the 50 Hz samples still feed HIGHRES_IMU and
 SCALED_PRESSURE). Height and heading change slowly; GNSS corrects both as well."""
-WIND_EST_RATE_HZ = 10
-ESC_TELEMETRY_RATE_HZ = 25
+WIND_EST_RATE_HZ: Final = 10
+ESC_TELEMETRY_RATE_HZ: Final = 25
 """ESC telemetry frames, each checked by the motor-failure detector (always on): ~10 us per
 frame for both in the tick, so 50 Hz cost ~8 % of lockstep speed and 25 Hz ~1 %; detection
 takes 140 ms instead of 120 ms (FD_ACT_MOT_TOUT 80 ms + spin-down + a frame). Checked
@@ -42,10 +41,14 @@ on the slow-sensor ticks."""
 GNSS_RECEIVER = GnssReceiverParams()
 """The vehicle's receiver: 10 Hz with 100 ms latency; each fix costs ~100 us in the
 receiver and ~140 us in the EKF (5 Hz would halve both, as PX4's Gazebo GPS plugin)."""
-FIRE_LOG_PERIOD_S = 10.0
+FIRE_LOG_PERIOD_S: Final = 10.0
 """fire.npz keeps the fire's state every this many seconds (the report's perimeters)."""
-FAST_DT_US = US_PER_S // FAST_RATE_HZ
-FAST_DT_S = FAST_DT_US / US_PER_S
+# written as literals so that the compiled tick inlines them (an expression would be a
+# dictionary lookup per use: this module is not compiled); a test holds them to the rate
+FAST_DT_US: Final = 4_000
+"""US_PER_S // FAST_RATE_HZ."""
+FAST_DT_S: Final = 0.004
+"""FAST_DT_US / US_PER_S (the same double)."""
 
 
 def fire_model(scenario: Scenario, seed: np.random.SeedSequence) -> FireModel | None:
