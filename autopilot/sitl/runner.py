@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
 from autopilot.lib.clock import US_PER_S
+from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.tlog import TlogWriter
 from autopilot.sitl.log_store import DirectoryLogStore
 from autopilot.sitl.run_logs import RunLogStream
@@ -289,15 +290,19 @@ class Runner:
         return self._finish(reason, time.monotonic() - wall0)
 
     async def _run_lockstep(self) -> str:
-        """``--speedup max``: ticks as fast as the CPU allows; telemetry goes out in the
-        tick it becomes due, the end conditions are checked every
-        MAX_MODE_TICKS_PER_YIELD ticks (on sim time: same ticks every run), and the
-        sockets are looked at (links serviced, one event-loop turn) once every
-        LOCKSTEP_LOOK_NS of wall time. Returns the stop reason."""
+        """``--speedup max``: ticks as fast as the CPU allows; telemetry is taken in the
+        tick it becomes due (stamped with that tick's time) and sent at the next look, the
+        end conditions are checked every MAX_MODE_TICKS_PER_YIELD ticks (on sim time: same
+        ticks every run), and the sockets are looked at (frames sent, links serviced, one
+        event-loop turn) once every LOCKSTEP_LOOK_NS of wall time. One look's frames share
+        MTU-sized datagrams: a send per due tick was ~7 % of the run (the syscall and
+        asyncio's sendto), and datagram boundaries mean nothing to MAVLink. Returns the
+        stop reason."""
         v = self.vehicle
         tick = v.tick
         clock = v.clock
         pairs = list(zip(v.links, self.links, strict=False))  # fixed once the links are open
+        pending: list[list[bytes]] = [[] for _ in pairs]
         monotonic_ns = time.monotonic_ns
         wall = _wall_us()  # protocol retries run on wall time: this look's reading suffices
         next_look_ns = monotonic_ns() + LOCKSTEP_LOOK_NS
@@ -306,10 +311,11 @@ class Runner:
             for _ in range(MAX_MODE_TICKS_PER_YIELD):
                 tick()
                 now = clock.now_us
-                for ep, link in pairs:
+                for k, (ep, _link) in enumerate(pairs):
                     if ep.wake_us <= now:
-                        link.send(datagrams(ep.outgoing(now, wall)))
+                        pending[k].extend(ep.outgoing(now, wall))
             if monotonic_ns() >= next_look_ns:
+                self._send_pending(pairs, pending)
                 # Two turns: in the first the loop polls the sockets but resumes this task
                 # before it runs the read callbacks; in the second the datagrams are in the
                 # inboxes, so they are served now, not one look later.
@@ -318,8 +324,19 @@ class Runner:
                 wall = self._service_links()
                 next_look_ns = monotonic_ns() + LOCKSTEP_LOOK_NS
             reason = self._ended()
+        self._send_pending(pairs, pending)
         self._service_links()
         return reason
+
+    @staticmethod
+    def _send_pending(
+        pairs: list[tuple[LinkEndpoint, UdpLink]], pending: list[list[bytes]]
+    ) -> None:
+        """Send each link's frames taken since the last look, in order, and forget them."""
+        for (_ep, link), frames in zip(pairs, pending, strict=True):
+            if frames:
+                link.send(datagrams(frames))
+                frames.clear()
 
     def _send_due(self) -> None:
         """Send telemetry that became due in this tick, stamped with this tick's time."""

@@ -4,7 +4,9 @@
 hands ``outgoing`` the wall time of the last look, not a fresh reading: neither may change
 what goes out. A real headless run (UDP to a socket of this test, a .tlog) is compared with
 a second vehicle of the same seed and plan stepped by hand, tick by tick, with
-``ep.outgoing`` whenever its ``wake_us`` is due: the same frames in the same datagrams.
+``ep.outgoing`` whenever its ``wake_us`` is due: the same frames in the same order. The
+runner packs each look's frames into shared datagrams, so those are compared as a byte
+stream, and each datagram must hold whole frames within MAX_DATAGRAM_BYTES.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import socket
 import struct
 from pathlib import Path
 
-from autopilot.sitl.runner import Runner, RunOptions, datagrams
+from autopilot.sitl.runner import MAX_DATAGRAM_BYTES, Runner, RunOptions, datagrams
 from autopilot.sitl.vehicle import Vehicle, VehicleConfig
 from autopilot.tools.bench import standard_mission
 
@@ -77,7 +79,15 @@ def test_lockstep_run_sends_the_frames_of_a_plain_tick_loop(tmp_path: Path) -> N
 
     assert ran.now_us >= SIM_S * 1e6
     assert len(expected) > 4 * SIM_S  # > 4 datagrams per second: the vehicle really spoke
-    assert sent == expected
+    assert b"".join(sent) == b"".join(expected)
+    for d in sent:  # whole MAVLink 2 frames, back to back, within the MTU-safe size
+        assert len(d) <= MAX_DATAGRAM_BYTES
+        i = 0
+        while i < len(d):
+            assert d[i] == 253
+            i += 10 + d[i + 1] + 2
+        assert i == len(d)
+    assert len(sent) < len(expected)  # a look's frames share datagrams
     frames = _tlog_frames(tmp_path / "log" / "flight.tlog")
     assert b"".join(frames) == b"".join(expected)
     # the tlog holds whole frames only: every one starts with MAVLink 2's STX
