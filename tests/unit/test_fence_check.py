@@ -11,7 +11,7 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import LineString, Polygon
 
 from autopilot.lib.geodesy import GeoOrigin
 from autopilot.msg.mission_item import MissionItem
@@ -204,6 +204,17 @@ def test_check_position_for_home_and_vehicle() -> None:
     assert res.text == "Home inside no-fly zone 'hospital helipad'"
 
 
+def _segment_point_distance_m(
+    a: tuple[float, float], b: tuple[float, float], c: tuple[float, float]
+) -> float:
+    """Distance from c to the segment a-b, by hand: shapely answers inf for a segment whose
+    length underflows (a = (11, 4.7e-172), b = (11, 0): found by hypothesis)."""
+    dn, de = b[0] - a[0], b[1] - a[1]
+    len2 = dn * dn + de * de
+    t = 0.0 if len2 == 0.0 else max(0.0, min(1.0, ((c[0] - a[0]) * dn + (c[1] - a[1]) * de) / len2))
+    return math.hypot(a[0] + t * dn - c[0], a[1] + t * de - c[1])
+
+
 # --- property: a leg that stays clear of every zone by more than its radius is accepted ---
 
 coords = st.floats(-400.0, 400.0, allow_nan=False)
@@ -227,7 +238,7 @@ def test_clear_legs_are_accepted_and_crossing_legs_refused(
     p.set("NAV_ACC_RAD", r)
     seg = LineString([(an, ae), (bn, be)])
     # exact clearances: analytic for the circle, shapely for the polygon
-    clear_c = seg.distance(Point(cn, ce)) - big_r
+    clear_c = _segment_point_distance_m((an, ae), (bn, be), (cn, ce)) - big_r
     clear_r = seg.distance(Polygon(rect_pts))
     # home = a: the legs are a -> a and a -> b, all buffered by r
     res = check_mission(
