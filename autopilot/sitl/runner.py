@@ -43,6 +43,12 @@ serviced; ~15 us per turn). One turn every 5 ticks was ~6 % of the process at ~9
 per 0.5 ms costs the same at 90x and less the faster the tick. A client's PING round trip
 stays as before (median ~1.3 ms on a loaded 2-core machine, before and after); 1 ms added
 ~0.5 ms to it."""
+LOCKSTEP_IDLE_LOOK_NS = 2_000_000
+"""Lockstep with no live peer on any link (nobody sent a valid frame within the peer
+timeout): looks every 2 ms of wall time. Nobody waits for an answer then; a new client's
+first datagram waits at most this long, and telemetry to the default remote goes out in
+2 ms bursts. Each look, and each datagram sent to a port nobody listens on (which comes
+back as an ICMP error the event loop reads), costs the run time."""
 LINGER_SIM_US = 1_000_000  # after landing: 1 s of sim time and 0.5 s of wall time
 LINGER_WALL_S = 0.5
 MAX_CATCH_UP_TICKS = 250  # a stalled host skips ahead rather than spiralling
@@ -294,7 +300,8 @@ class Runner:
         tick it becomes due (stamped with that tick's time) and sent at the next look, the
         end conditions are checked every MAX_MODE_TICKS_PER_YIELD ticks (on sim time: same
         ticks every run), and the sockets are looked at (frames sent, links serviced, one
-        event-loop turn) once every LOCKSTEP_LOOK_NS of wall time. One look's frames share
+        event-loop turn) once every LOCKSTEP_LOOK_NS of wall time while a link has a live peer,
+        else every LOCKSTEP_IDLE_LOOK_NS. One look's frames share
         MTU-sized datagrams: a send per due tick was ~7 % of the run (the syscall and
         asyncio's sendto), and datagram boundaries mean nothing to MAVLink. Returns the
         stop reason."""
@@ -322,11 +329,16 @@ class Runner:
                 await asyncio.sleep(0)
                 await asyncio.sleep(0)
                 wall = self._service_links()
-                next_look_ns = monotonic_ns() + LOCKSTEP_LOOK_NS
+                next_look_ns = monotonic_ns() + self.look_period_ns(wall)
             reason = self._ended()
         self._send_pending(pairs, pending)
         self._service_links()
         return reason
+
+    def look_period_ns(self, wall_us: int) -> int:
+        """Wall time to the next lockstep look: short while a client is there to answer."""
+        live = any(link.gate.alive(wall_us) for link in self.links)
+        return LOCKSTEP_LOOK_NS if live else LOCKSTEP_IDLE_LOOK_NS
 
     @staticmethod
     def _send_pending(

@@ -22,7 +22,7 @@ from autopilot.mavlink.codec import Codec
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import CommandRequest, Event
 from autopilot.mavlink.signing import MessageSigning
-from autopilot.sitl.runner import Runner, RunOptions
+from autopilot.sitl.runner import LOCKSTEP_IDLE_LOOK_NS, LOCKSTEP_LOOK_NS, Runner, RunOptions
 from autopilot.sitl.transport import (
     PEER_TIMEOUT_US,
     LinkAddress,
@@ -188,6 +188,15 @@ def test_a_silent_peer_is_replaced_by_the_next_valid_sender() -> None:
     link.datagram_received(arm(sysid=77), B)
     runner._service_links()
     assert link.peer == B and arms(veh) == 1 and link.gate.peer_changes == 2
+
+
+def test_lockstep_looks_often_only_while_a_peer_is_alive() -> None:
+    runner, link, _veh, _tr = make_link()
+    assert runner.look_period_ns(0) == LOCKSTEP_IDLE_LOOK_NS  # nobody there: 2 ms looks
+    link.datagram_received(heartbeat(), A)
+    wall = runner._service_links()
+    assert runner.look_period_ns(wall) == LOCKSTEP_LOOK_NS < LOCKSTEP_IDLE_LOOK_NS
+    assert runner.look_period_ns(wall + PEER_TIMEOUT_US) == LOCKSTEP_IDLE_LOOK_NS  # gone
 
 
 def test_mavlink1_frames_claim_an_idle_link_but_are_not_executed() -> None:
