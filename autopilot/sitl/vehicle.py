@@ -118,6 +118,7 @@ MAV_CMD_COMPONENT_ARM_DISARM: Final = 400
 MAV_CMD_DO_SET_MODE: Final = 176
 MAV_CMD_NAV_LAND: Final = 21
 MAV_TYPE_GCS: Final = 6
+HOME_POSITION_ID: Final = 242  # MAVLINK_MSG_ID_HOME_POSITION
 SEV_CRITICAL: Final = 2
 BATTERY_REPORT_HZ: Final = 5
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -204,6 +205,8 @@ class Vehicle:
         self.battery_estimator = BatteryEstimator(self.params)
         self._detected_mask = 0
         """The detector's mask last handed to the allocation (ControlCascade.failed_motor_mask)."""
+        self._announced_home: tuple[bool, tuple[float, float, float]] = (False, (0.0, 0.0, 0.0))
+        """The home last announced to the links: HOME_POSITION goes out when it changes."""
         self.missions = MissionStore()
         self.geofence = GeofenceMonitor(self.params)
         self.nav_map = nav_map_from_scenario(
@@ -392,6 +395,10 @@ class Vehicle:
         self.cascade.armed = self.commander.armed
         if self.commander.armed != was_armed or self.commander.mode is not was_mode:
             self._announce_state(now)  # a failsafe's mode change reaches clients at once
+        home = (self.commander.home_valid, self.commander.home_ned_m)
+        if home != self._announced_home:
+            self._announced_home = home
+            self._announce_home(now)
         hte = self.hover_thrust_estimator
         if not self.commander.armed:
             hte.reset()  # each flight starts from MPC_THR_HOVER (the cascade keeps the last)
@@ -430,6 +437,15 @@ class Vehicle:
         """Arming state or mode changed: tell every client at once, not at the next 1 Hz beat."""
         for build in (self.telemetry.heartbeat, self.telemetry.extended_sys_state):
             msg = build(now)
+            for link in self.links:
+                link.send(msg)
+
+    def _announce_home(self, now: int) -> None:
+        """Home set or moved: HOME_POSITION to every client at once (as ArduPilot sends it on
+        a change), not at the next 0.5 Hz slot of its stream; a client that connected before
+        home was set (MAVSDK's ``home_position_ok``) learns it in the same tick."""
+        msg = self.telemetry.build(HOME_POSITION_ID, now)
+        if msg is not None:
             for link in self.links:
                 link.send(msg)
 

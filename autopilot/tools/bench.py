@@ -27,7 +27,9 @@ from pathlib import Path
 from autopilot.lib.geodesy import PX4_SITL_HOME
 
 TARGET_HEADLESS = 200.0
-TARGET_WITH_CLIENT = 50.0
+TARGET_WITH_CLIENT = 150.0  # issue 13
+TARGET_FIRST_HEARTBEAT_S = 1.0
+TARGET_HEALTH_OK_S = 1.5
 MIN_FLIGHT_S = 300.0  # the standard mission takes ~330 s of flight
 _FLIGHT_RE = re.compile(r"flight: ([0-9.]+) s sim in ([0-9.]+) s wall")
 
@@ -154,28 +156,37 @@ def run_with_client(plan: Path) -> float:
     return _flight_factor(out)
 
 
+def _spawn_vehicle(port: int) -> subprocess.Popen[bytes]:
+    """``hexsitl run`` on its defaults, its API link sending to ``port``."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "autopilot.sitl.cli", "run", "--api-port", str(port),
+         "--api-local-port", "0", "--no-gcs-link"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+
+
+def _end(proc: subprocess.Popen[bytes]) -> None:
+    proc.terminate()
+    try:
+        proc.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def startup_times(plan: Path) -> tuple[float, float]:
-    """(s to first HEARTBEAT datagram, s to MAVSDK health_all_ok) from process spawn."""
+    """(s to first HEARTBEAT datagram, s to MAVSDK health_all_ok), each from process spawn.
+
+    Two spawns, each with its client listening before the vehicle starts (as a test script
+    does): a raw socket for the first HEARTBEAT, then MAVSDK for health. A MAVSDK started
+    after the first HEARTBEAT would discover the vehicle only at the next one, 1 s later."""
     port = _free_udp_port()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", port))
     sock.settimeout(10.0)
     t0 = time.monotonic()
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "autopilot.sitl.cli",
-            "run",
-            "--api-port",
-            str(port),
-            "--api-local-port",
-            "0",
-            "--no-gcs-link",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    proc = _spawn_vehicle(port)
     try:
         from pymavlink.dialects.v20 import common as mav
 
@@ -186,35 +197,35 @@ def startup_times(plan: Path) -> tuple[float, float]:
             for msg in parser.parse_buffer(data) or []:
                 if msg.get_msgId() == mav.MAVLINK_MSG_ID_HEARTBEAT:
                     t_hb = time.monotonic() - t0
-        sock.close()
-        t_health = asyncio.run(_wait_health(f"udpin://127.0.0.1:{port}")) - t0
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return t_hb, t_health
+        sock.close()
+        _end(proc)
+    return t_hb, asyncio.run(_health_time(_free_udp_port()))
 
 
-async def _wait_health(url: str) -> float:
+async def _health_time(port: int) -> float:
+    """Spawn to MAVSDK's health_all_ok, MAVSDK listening on ``port`` before the spawn."""
     from mavsdk.asyncio import Configuration, Mavsdk
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
     from mavsdk.component_type import ComponentType
 
     m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    proc: subprocess.Popen[bytes] | None = None
     try:
-        await m.add_any_connection(url)
+        await m.add_any_connection(f"udpin://127.0.0.1:{port}")
+        t0 = time.monotonic()
+        proc = _spawn_vehicle(port)
         drone = await m.first_autopilot(timeout_s=10.0)
         if drone is None:
             return math.nan
         telem = TelemetryAsync(drone)
         while not await telem.health_all_ok():
             await asyncio.sleep(0.01)
-        return time.monotonic()
+        return time.monotonic() - t0
     finally:
         m.destroy()
+        if proc is not None:
+            _end(proc)
 
 
 def bench_speed(runs: int = 3, as_json: bool = False, with_client: bool = True) -> int:
@@ -235,7 +246,9 @@ def bench_speed(runs: int = 3, as_json: bool = False, with_client: bool = True) 
         "client_rtf_runs": client,
         "client_target": TARGET_WITH_CLIENT,
         "first_heartbeat_s_median": hb_med,
+        "first_heartbeat_target_s": TARGET_FIRST_HEARTBEAT_S,
         "health_ok_s_median": ok_med,
+        "health_ok_target_s": TARGET_HEALTH_OK_S,
         "runs": runs,
     }
     if as_json:
@@ -253,6 +266,8 @@ def bench_speed(runs: int = 3, as_json: bool = False, with_client: bool = True) 
             f"(target {TARGET_WITH_CLIENT:.0f}x, ratio {c_med / TARGET_WITH_CLIENT:.2f})"
             f"  runs: {', '.join(f'{x:.1f}' for x in client)}"
         )
-    print(f"  start-up to first HEARTBEAT:  {hb_med:.3f} s")
-    print(f"  start-up to health all OK:    {ok_med:.3f} s")
+    print(
+        f"  start-up to first HEARTBEAT:  {hb_med:.3f} s (target < {TARGET_FIRST_HEARTBEAT_S:g} s)"
+    )
+    print(f"  start-up to health all OK:    {ok_med:.3f} s (target < {TARGET_HEALTH_OK_S:g} s)")
     return 0
