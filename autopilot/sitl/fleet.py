@@ -177,13 +177,7 @@ class FleetRunner:
         for r in self.runners:
             await r.open_links()
             if not self.options.quiet:
-                names = ["API", "GCS"]
-                desc = ", ".join(
-                    f"{names[i]} link udp {link.address.local_host}:{link.local_port} -> "
-                    f"{link.address.remote_port}"
-                    for i, link in enumerate(r.links)
-                )
-                print(f"hexsitl: vehicle sysid {r.vehicle.config.sysid} ready: {desc}", flush=True)
+                r.print_ready()
         fleet = self.fleet
         runners = self.runners
         speed = self.options.speedup

@@ -260,16 +260,20 @@ class Runner:
             self._landed_mark = None
         return None
 
+    def print_ready(self) -> None:
+        """The one "ready" line clients and scripts wait for: sysid and each link's ports."""
+        names = ["API", "GCS"]
+        desc = ", ".join(
+            f"{names[i]} link udp {link.address.local_host}:{link.local_port} -> "
+            f"{link.address.remote_port}"
+            for i, link in enumerate(self.links)
+        )
+        print(f"hexsitl: vehicle sysid {self.vehicle.config.sysid} ready: {desc}", flush=True)
+
     async def run(self) -> RunResult:
         await self.open_links()
         if not self.options.quiet:
-            names = ["API", "GCS"]
-            desc = ", ".join(
-                f"{names[i]} link udp {link.address.local_host}:{link.local_port} -> "
-                f"{link.address.remote_port}"
-                for i, link in enumerate(self.links)
-            )
-            print(f"hexsitl: vehicle sysid {self.vehicle.config.sysid} ready: {desc}", flush=True)
+            self.print_ready()
         v = self.vehicle
         speed = self.options.speedup
         wall0 = time.monotonic()

@@ -31,6 +31,7 @@ from autopilot.estimation.estimator import DragWindEstimator, NavEstimator
 from autopilot.lib.clock import US_PER_S, RateDivider, SimClock
 from autopilot.lib.rotation import euler_from_quat
 from autopilot.mavlink.camera_component import MAV_COMP_ID_CAMERA, CameraComponent
+from autopilot.mavlink.codec import MAVLinkMessage
 from autopilot.mavlink.endpoint import LinkEndpoint
 from autopilot.mavlink.events import (
     CommandRequest,
@@ -118,7 +119,6 @@ MAV_CMD_COMPONENT_ARM_DISARM: Final = 400
 MAV_CMD_DO_SET_MODE: Final = 176
 MAV_CMD_NAV_LAND: Final = 21
 MAV_TYPE_GCS: Final = 6
-HOME_POSITION_ID: Final = 242  # MAVLINK_MSG_ID_HOME_POSITION
 SEV_CRITICAL: Final = 2
 BATTERY_REPORT_HZ: Final = 5
 NO_DUTY = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -433,21 +433,23 @@ class Vehicle:
         if self.ulog is not None:
             self.ulog.record(now)
 
+    def _broadcast(self, msg: MAVLinkMessage) -> None:
+        """``msg`` to every link now (each link queues it for its next outgoing)."""
+        for link in self.links:
+            link.send(msg)
+
     def _announce_state(self, now: int) -> None:
         """Arming state or mode changed: tell every client at once, not at the next 1 Hz beat."""
-        for build in (self.telemetry.heartbeat, self.telemetry.extended_sys_state):
-            msg = build(now)
-            for link in self.links:
-                link.send(msg)
+        self._broadcast(self.telemetry.heartbeat(now))
+        self._broadcast(self.telemetry.extended_sys_state(now))
 
     def _announce_home(self, now: int) -> None:
         """Home set or moved: HOME_POSITION to every client at once (as ArduPilot sends it on
         a change), not at the next 0.5 Hz slot of its stream; a client that connected before
         home was set (MAVSDK's ``home_position_ok``) learns it in the same tick."""
-        msg = self.telemetry.build(HOME_POSITION_ID, now)
+        msg = self.telemetry.home_position(now)
         if msg is not None:
-            for link in self.links:
-                link.send(msg)
+            self._broadcast(msg)
 
     def _try_auto_start(self, est: Estimate, now: int) -> None:
         """Headless runs: arm and switch to AUTO.MISSION as a ground station would."""
@@ -589,9 +591,7 @@ class Vehicle:
             if isinstance(item, StatusText):
                 self.broadcast_statustext(item.severity, item.text)
             elif isinstance(item, ItemReached):
-                msg = self.telemetry.mission_item_reached(item.seq)
-                for link in self.links:
-                    link.send(msg)
+                self._broadcast(self.telemetry.mission_item_reached(item.seq))
             elif isinstance(item, PayloadCommand) and not self.payload.handle(
                 item.command, item.params, self.estimate, self.now_us, xy_deg_e7=True
             ):

@@ -38,8 +38,8 @@ class VehicleTelemetry:
     """The vehicle's ``TelemetrySource``: ``build(msg_id, sim_us)`` returns a fresh message.
 
     The builders of the messages the vehicle itself sends (HEARTBEAT and
-    EXTENDED_SYS_STATE on a state change, MISSION_ITEM_REACHED) and those tests read are
-    attributes too."""
+    EXTENDED_SYS_STATE on a state change, HOME_POSITION when home moves,
+    MISSION_ITEM_REACHED) and those tests read are attributes too."""
 
     def __init__(self, view: TelemetryView) -> None:
         self.view = view
@@ -58,6 +58,7 @@ class VehicleTelemetry:
         self.vibration = sen.vibration
         self.wind_cov = est.wind_cov
         self.mission_item_reached = mis.mission_item_reached
+        self.home_position = pos.home_position
         self._builders: dict[int, Builder] = {
             mav.MAVLINK_MSG_ID_HEARTBEAT: st.heartbeat,
             mav.MAVLINK_MSG_ID_SYS_STATUS: st.sys_status,
